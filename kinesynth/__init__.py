@@ -1,0 +1,26 @@
+"""kinesynth: robot motion synthesis and editing by optimisation."""
+
+from kinesynth.errors import (
+    InfeasibleError,
+    InvalidInputError,
+    KinesynthError,
+    KinesynthWarning,
+    RobotLoadError,
+    TrajectoryFileError,
+)
+from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
+
+__all__ = [
+    "CollisionDistances",
+    "InfeasibleError",
+    "InvalidInputError",
+    "KinesynthError",
+    "KinesynthWarning",
+    "Robot",
+    "RobotLoadError",
+    "TactileSkin",
+    "TrajectoryFileError",
+    "list_robots",
+    "load_robot",
+]
+__version__ = "0.1.0"

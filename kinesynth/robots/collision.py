@@ -1,0 +1,253 @@
+"""Convex collision model: hulls of link meshes, filtered pairs, distances behind a broad phase.
+
+Each link's collision meshes are replaced by their convex hull ("enclosing convex polyhedra");
+primitives (boxes, cylinders, spheres, capsules) are kept. Distances between convex shapes come from
+coal's GJK/EPA through Pinocchio; a bounding-sphere broad phase skips pairs that are certainly far.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from kinesynth.errors import RobotLoadError
+
+#: Fraction of random postures in which a pair must collide to be called "always in collision"
+#: (the default of MoveIt's setup assistant).
+ALWAYS_COLLIDING_FRACTION = 0.95
+
+
+def convexify(geometry_model: pin.GeometryModel) -> None:
+    """Replace every mesh of ``geometry_model`` by its convex hull (coal's qhull), in place.
+
+    Each hull is re-expressed about the centre of its bounding box (the geometry placement moves by
+    the same offset), so that a geometry's origin is the centre of its bounding sphere.
+    """
+    for obj in geometry_model.geometryObjects:
+        if isinstance(obj.geometry, coal.BVHModelBase):
+            obj.geometry.buildConvexHull(True, "Qt")
+            points = np.asarray(obj.geometry.convex.points(), dtype=float)
+            centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+            obj.geometry = hull_of(points - centre)
+            obj.placement = obj.placement * pin.SE3(np.eye(3), centre)
+
+
+def hull_of(points: np.ndarray) -> coal.ConvexBase:
+    """coal convex hull of a point set."""
+    cloud = coal.BVHModelOBBRSS()
+    cloud.beginModel(0, len(points))
+    cloud.addVertices(np.ascontiguousarray(points))
+    cloud.endModel()
+    cloud.buildConvexHull(True, "Qt")
+    return cloud.convex
+
+
+def shape_points(geometry: coal.CollisionGeometry) -> np.ndarray:
+    """Vertices of a convex hull or a box, in the geometry's own frame."""
+    if isinstance(geometry, coal.ConvexBase):
+        return np.asarray(geometry.points(), dtype=float)
+    if isinstance(geometry, coal.Box):
+        corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        return corners * np.asarray(geometry.halfSide, dtype=float)
+    raise RobotLoadError(f"unsupported collision geometry type {type(geometry).__name__}")
+
+
+def bounding_radius(geometry: coal.CollisionGeometry) -> float:
+    """Radius of a sphere about the geometry's origin that encloses it."""
+    if isinstance(geometry, coal.Sphere):
+        return float(geometry.radius)
+    if isinstance(geometry, coal.Cylinder):
+        return float(np.hypot(geometry.radius, geometry.halfLength))
+    if isinstance(geometry, coal.Capsule):
+        return float(geometry.radius + geometry.halfLength)
+    return float(np.linalg.norm(shape_points(geometry), axis=1).max())
+
+
+@dataclass(frozen=True)
+class CollisionDistances:
+    """Signed distances of the active collision pairs at one posture (world frame, metres).
+
+    ``normal`` points from body 1 to body 2, so that the distance grows along ``normal`` applied to
+    ``point2``. Pairs skipped by the broad phase (``exact`` False) carry the bounding-sphere lower
+    bound of their distance, which is at least the ``max_distance`` asked for.
+    """
+
+    distance: np.ndarray
+    point1: np.ndarray
+    point2: np.ndarray
+    normal: np.ndarray
+    pair_names: tuple[tuple[str, str], ...]
+    pairs: np.ndarray
+    exact: np.ndarray = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.distance)
+
+    @property
+    def min_distance(self) -> float:
+        return float(self.distance.min()) if len(self.distance) else float("inf")
+
+    @property
+    def closest_pair(self) -> tuple[str, str] | None:
+        return self.pair_names[int(np.argmin(self.distance))] if len(self.distance) else None
+
+    def within(self, threshold: float) -> np.ndarray:
+        """Indices of the pairs closer than ``threshold``."""
+        return np.flatnonzero(self.distance < threshold)
+
+
+def link_name(model: pin.Model, geometry_model: pin.GeometryModel, index: int) -> str:
+    """The link (body frame) name a geometry object is attached to."""
+    return model.frames[geometry_model.geometryObjects[index].parentFrame].name
+
+
+def adjacent(model: pin.Model, geometry_model: pin.GeometryModel, first: int, second: int) -> bool:
+    """True when two geometries sit on the same joint or on joints that are parent and child."""
+    a = geometry_model.geometryObjects[first].parentJoint
+    b = geometry_model.geometryObjects[second].parentJoint
+    return a == b or model.parents[a] == b or model.parents[b] == a
+
+
+def set_pairs(geometry_model: pin.GeometryModel, pairs: Iterable[tuple[int, int]]) -> None:
+    geometry_model.removeAllCollisionPairs()
+    for first, second in pairs:
+        geometry_model.addCollisionPair(pin.CollisionPair(int(first), int(second)))
+
+
+def current_pairs(geometry_model: pin.GeometryModel) -> list[tuple[int, int]]:
+    return [(p.first, p.second) for p in geometry_model.collisionPairs]
+
+
+def pair_collisions(
+    model: pin.Model, geometry_model: pin.GeometryModel, configurations: Sequence[np.ndarray]
+) -> np.ndarray:
+    """Whether each current pair touches (C, P) at each full configuration (coal collision test)."""
+    data = model.createData()
+    geometry_data = pin.GeometryData(geometry_model)
+    out = np.empty((len(configurations), len(geometry_model.collisionPairs)), dtype=bool)
+    for row, configuration in enumerate(configurations):
+        pin.computeCollisions(model, data, geometry_model, geometry_data, configuration, False)
+        out[row] = [result.isCollision() for result in geometry_data.collisionResults]
+    return out
+
+
+@dataclass(frozen=True)
+class PairFilterReport:
+    """How many pairs each filtering rule removed (all pairs -> active pairs)."""
+
+    all_pairs: int
+    adjacent: int
+    srdf_disabled: int
+    touching_reference: int
+    always_colliding: int
+    active: int
+
+
+def filter_pairs(
+    model: pin.Model,
+    geometry_model: pin.GeometryModel,
+    srdf_path: str | None,
+    reference_configurations: Sequence[np.ndarray],
+    random_configurations: Callable[[], Sequence[np.ndarray]],
+) -> PairFilterReport:
+    """Keep the pairs worth checking; the others are removed from ``geometry_model`` in place.
+
+    Removed: pairs of adjacent links, pairs disabled by the SRDF, pairs already touching in a reference
+    posture (neutral, standing) and, when the SRDF disables no pair, pairs colliding in at least 95 % of
+    the postures ``random_configurations()`` returns, as MoveIt's setup assistant does.
+    """
+    geometry_model.addAllCollisionPairs()
+    total = len(geometry_model.collisionPairs)
+    set_pairs(geometry_model, [p for p in current_pairs(geometry_model) if not adjacent(model, geometry_model, *p)])
+    after_adjacent = len(geometry_model.collisionPairs)
+    if srdf_path is not None:
+        pin.removeCollisionPairs(model, geometry_model, srdf_path, False)
+    after_srdf = len(geometry_model.collisionPairs)
+    touching = pair_collisions(model, geometry_model, reference_configurations).any(axis=0)
+    set_pairs(geometry_model, [p for p, t in zip(current_pairs(geometry_model), touching, strict=True) if not t])
+    after_touching = len(geometry_model.collisionPairs)
+    if after_srdf == after_adjacent:
+        colliding = pair_collisions(model, geometry_model, random_configurations())
+        always = colliding.mean(axis=0) >= ALWAYS_COLLIDING_FRACTION
+        set_pairs(geometry_model, [p for p, a in zip(current_pairs(geometry_model), always, strict=True) if not a])
+    active = len(geometry_model.collisionPairs)
+    return PairFilterReport(
+        all_pairs=total,
+        adjacent=total - after_adjacent,
+        srdf_disabled=after_adjacent - after_srdf,
+        touching_reference=after_srdf - after_touching,
+        always_colliding=after_touching - active,
+        active=active,
+    )
+
+
+class CollisionChecker:
+    """Distances of the active pairs of a convex collision model, with a bounding-sphere broad phase.
+
+    Geometry origins are the centres of their bounding spheres (see ``convexify``).
+    """
+
+    def __init__(self, model: pin.Model, geometry_model: pin.GeometryModel) -> None:
+        self.model = model
+        self.geometry_model = geometry_model
+        self.geometry_data = pin.GeometryData(geometry_model)
+        self.pairs = np.array(current_pairs(geometry_model), dtype=int).reshape(-1, 2)
+        self.pair_names = tuple(
+            (link_name(model, geometry_model, int(a)), link_name(model, geometry_model, int(b))) for a, b in self.pairs
+        )
+        self.radii = np.array([bounding_radius(obj.geometry) for obj in geometry_model.geometryObjects])
+        self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
+        self.pair_reach = self.pair_radii.sum(axis=1)
+
+    def sphere_centres(self) -> np.ndarray:
+        """World centres of the bounding spheres for the current geometry placements (G, 3)."""
+        return np.array([placement.translation for placement in self.geometry_data.oMg]).reshape(-1, 3)
+
+    def distances(self, data: pin.Data, max_distance: float | None = None) -> CollisionDistances:
+        """Distances for the joint placements already in ``data`` (forward kinematics done).
+
+        With ``max_distance`` None every pair goes through the narrow phase; otherwise only the pairs
+        whose bounding spheres are closer than ``max_distance``; the others get the spheres' lower bound.
+        """
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
+        n = len(self.pairs)
+        if max_distance is None:
+            result = self.sphere_bounds(np.zeros(n, dtype=bool))
+        else:
+            result = self.sphere_bounds(None)
+            result.exact[:] = result.distance < max_distance
+        near = np.flatnonzero(result.exact)
+        exact = [pin.computeDistance(self.geometry_model, self.geometry_data, k) for k in near.tolist()]
+        if exact:
+            result.distance[near] = [r.min_distance for r in exact]
+            result.point1[near] = [r.getNearestPoint1() for r in exact]
+            result.point2[near] = [r.getNearestPoint2() for r in exact]
+            result.normal[near] = [r.normal for r in exact]
+        return result
+
+    def sphere_bounds(self, skip: np.ndarray | None) -> CollisionDistances:
+        """Bounding-sphere lower bounds of every pair's distance, with points on the spheres."""
+        n = len(self.pairs)
+        if skip is not None and not skip.any():
+            empty = np.empty((n, 3))
+            return CollisionDistances(
+                np.empty(n), empty, empty.copy(), empty.copy(), self.pair_names, self.pairs, np.ones(n, dtype=bool)
+            )
+        centres = self.sphere_centres()
+        c1, c2 = centres[self.pairs[:, 0]], centres[self.pairs[:, 1]]
+        gap = c2 - c1
+        span = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        gap /= np.maximum(span, 1e-12)[:, None]
+        return CollisionDistances(
+            span - self.pair_reach,
+            c1 + gap * self.pair_radii[:, :1],
+            c2 - gap * self.pair_radii[:, 1:],
+            gap,
+            self.pair_names,
+            self.pairs,
+            np.zeros(n, dtype=bool),
+        )

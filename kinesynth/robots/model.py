@@ -1,0 +1,229 @@
+"""`Robot`: a Pinocchio model with its convex collision model, actuated joints, limits, postures, skin.
+
+Postures are 1-D arrays over the actuated joints (the 1-DOF joints of the model, in model order). A
+floating base, when the model has one, is not part of a posture: it is held at ``robot.base_pose``
+(standing on the floor) unless a call passes another base pose explicitly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import pinocchio as pin
+
+from kinesynth.errors import InvalidInputError
+from kinesynth.robots.collision import CollisionChecker, CollisionDistances, PairFilterReport
+from kinesynth.robots.skin import TactileSkin, build_skin
+
+#: Default acceleration limit rule: a joint reaches its velocity limit in this time (s), that is
+#: a_max = v_max / ACCELERATION_RISE_TIME. URDFs carry no acceleration limits; robots override it.
+ACCELERATION_RISE_TIME = 0.2
+
+
+@dataclass(frozen=True)
+class RobotInfo:
+    """Where a robot came from and how it was set up."""
+
+    name: str
+    kind: str
+    source: str
+    urdf_path: str
+    srdf_path: str | None
+    pair_filter: PairFilterReport
+    skin_count: int
+
+
+class Robot:
+    """A loaded robot. Build it with ``kinesynth.load_robot``; instances are shared per process."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        collision_model: pin.GeometryModel,
+        configurations: Mapping[str, np.ndarray],
+        info: RobotInfo,
+        velocity_override: Mapping[str, float] | None = None,
+        acceleration_override: Mapping[str, float] | None = None,
+    ) -> None:
+        """``configurations``: named full configurations (base included); ``*_override``: per joint
+        name, or ``"*"`` for every joint, a limit replacing the URDF's (velocity) or the default rule."""
+        self.model = model
+        self.collision_model = collision_model
+        self.info = info
+        self.name = info.name
+        self.data = model.createData()
+        actuated = actuated_joints(model)
+        self.joint_ids = np.array(actuated, dtype=int)
+        self.joint_names = [model.names[j] for j in actuated]
+        self.q_index = np.array([model.joints[j].idx_q for j in actuated], dtype=int)
+        self.v_index = np.array([model.joints[j].idx_v for j in actuated], dtype=int)
+        self.lower = model.lowerPositionLimit[self.q_index].copy()
+        self.upper = model.upperPositionLimit[self.q_index].copy()
+        velocity = override(self.joint_names, model.velocityLimit[self.v_index], velocity_override)
+        self.velocity_limit = velocity
+        self.effort_limit = model.effortLimit[self.v_index].copy()
+        self.acceleration_limit = override(
+            self.joint_names, default_acceleration_limit(velocity), acceleration_override
+        )
+        floating = model.joints[1].nq == 7 if model.njoints > 1 else False
+        neutral = configurations["neutral"]
+        self.base_pose = np.array(neutral[:7]) if floating else None
+        self._postures = {name: np.array(q)[self.q_index] for name, q in configurations.items()}
+        self._checker = CollisionChecker(model, collision_model)
+        self._configuration_template = pin.neutral(model)
+        self._fk_key: bytes | None = None
+        for array in (self.lower, self.upper, self.velocity_limit, self.effort_limit, self.acceleration_limit):
+            array.setflags(write=False)
+
+    # ----------------------------------------------------------------------------------- basics
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints (the length of a posture)."""
+        return len(self.joint_names)
+
+    @property
+    def has_floating_base(self) -> bool:
+        return self.base_pose is not None
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, {self.nq} joints, {len(self._checker.pairs)} collision pairs)"
+
+    def joint_index(self, name: str) -> int:
+        """Position of joint ``name`` in a posture."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise InvalidInputError(
+                f"robot {self.name!r} has no actuated joint {name!r}; joints are: {', '.join(self.joint_names)}"
+            ) from None
+
+    def check_posture(self, q: np.ndarray, what: str = "posture") -> np.ndarray:
+        """``q`` as a float array of the right length, finite; raises naming what is wrong."""
+        array = np.asarray(q, dtype=float)
+        if array.shape != (self.nq,):
+            raise InvalidInputError(f"{what} for robot {self.name!r} must have shape ({self.nq},), got {array.shape}")
+        bad = np.flatnonzero(~np.isfinite(array))
+        if len(bad):
+            raise InvalidInputError(f"{what} has a non-finite value at joint {self.joint_names[bad[0]]!r}")
+        return array
+
+    def within_limits(self, q: np.ndarray, tolerance: float = 0.0) -> bool:
+        return bool(np.all(q >= self.lower - tolerance) and np.all(q <= self.upper + tolerance))
+
+    # --------------------------------------------------------------------------------- postures
+    @property
+    def posture_names(self) -> list[str]:
+        return sorted(self._postures)
+
+    def posture(self, name: str) -> np.ndarray:
+        """A named posture (a fresh copy): ``neutral`` always, ``standing`` on humanoids, SRDF states."""
+        if name not in self._postures:
+            raise InvalidInputError(
+                f"robot {self.name!r} has no posture {name!r}; known postures: {', '.join(self.posture_names)}"
+            )
+        return self._postures[name].copy()
+
+    def to_configuration(self, q: np.ndarray, base_pose: np.ndarray | None = None) -> np.ndarray:
+        """Full Pinocchio configuration for posture ``q``; the base at ``base_pose`` or the default."""
+        q = self.check_posture(q)
+        configuration = self._configuration_template.copy()
+        configuration[self.q_index] = q
+        if self.has_floating_base:
+            pose = self.base_pose if base_pose is None else np.asarray(base_pose, dtype=float)
+            if pose.shape != (7,):
+                raise InvalidInputError(f"base_pose must be (x, y, z, qx, qy, qz, qw), got shape {pose.shape}")
+            configuration[:7] = pose
+        elif base_pose is not None:
+            raise InvalidInputError(f"robot {self.name!r} has a fixed base; base_pose must be None")
+        return configuration
+
+    # ------------------------------------------------------------------------------- kinematics
+    def update_kinematics(self, q: np.ndarray, base_pose: np.ndarray | None = None) -> pin.Data:
+        """Forward kinematics and frame placements for ``q`` into ``self.data`` (cached on ``q``)."""
+        configuration = self.to_configuration(q, base_pose)
+        key = configuration.tobytes()
+        if key != self._fk_key:
+            pin.framesForwardKinematics(self.model, self.data, configuration)
+            self._fk_key = key
+        return self.data
+
+    def frame_id(self, frame: str) -> int:
+        if not self.model.existFrame(frame):
+            raise InvalidInputError(f"robot {self.name!r} has no frame {frame!r}")
+        return int(self.model.getFrameId(frame))
+
+    def frame_placement(self, q: np.ndarray, frame: str, base_pose: np.ndarray | None = None) -> pin.SE3:
+        """World placement of ``frame`` at posture ``q``."""
+        frame_id = self.frame_id(frame)
+        return self.update_kinematics(q, base_pose).oMf[frame_id].copy()
+
+    def frame_position(self, q: np.ndarray, frame: str, base_pose: np.ndarray | None = None) -> np.ndarray:
+        return self.frame_placement(q, frame, base_pose).translation.copy()
+
+    def frame_jacobian(
+        self,
+        q: np.ndarray,
+        frame: str,
+        reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED,
+        include_base: bool = False,
+        base_pose: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Frame Jacobian (6, n): linear rows first; columns over actuated joints (and the base's six)."""
+        configuration = self.to_configuration(q, base_pose)
+        jacobian = pin.computeFrameJacobian(self.model, self.data, configuration, self.frame_id(frame), reference)
+        self._fk_key = None
+        return jacobian if include_base else jacobian[:, self.v_index]
+
+    def center_of_mass(self, q: np.ndarray, base_pose: np.ndarray | None = None) -> np.ndarray:
+        """Centre of mass in the world (m)."""
+        self._fk_key = None
+        return pin.centerOfMass(self.model, self.data, self.to_configuration(q, base_pose)).copy()
+
+    # -------------------------------------------------------------------------------- collision
+    @property
+    def collision_pairs(self) -> tuple[tuple[str, str], ...]:
+        """Link names of the active collision pairs, in the order of ``collision_distances``."""
+        return self._checker.pair_names
+
+    def collision_distances(
+        self, q: np.ndarray, max_distance: float | None = None, base_pose: np.ndarray | None = None
+    ) -> CollisionDistances:
+        """Signed distances, witness points and normals of every active pair at ``q``.
+
+        Pairs whose bounding spheres are farther apart than ``max_distance`` skip the narrow phase.
+        """
+        if max_distance is not None and not np.isfinite(max_distance):
+            raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
+        return self._checker.distances(self.update_kinematics(q, base_pose), max_distance)
+
+    # ------------------------------------------------------------------------------------- skin
+    @cached_property
+    def skin(self) -> TactileSkin:
+        """Tactile sensors on the collision hulls (count set per robot in the registry)."""
+        return build_skin(self.model, self.collision_model, self.info.skin_count)
+
+    def skin_world(self, q: np.ndarray, base_pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World positions and outward normals (S, 3) of every tactile sensor at ``q``."""
+        return self.skin.world(self.update_kinematics(q, base_pose))
+
+
+def default_acceleration_limit(velocity_limit: np.ndarray) -> np.ndarray:
+    """Acceleration limits when the model has none: v_max / ACCELERATION_RISE_TIME."""
+    return np.asarray(velocity_limit, dtype=float) / ACCELERATION_RISE_TIME
+
+
+def actuated_joints(model: pin.Model) -> list[int]:
+    """Ids of the 1-DOF joints of ``model`` (a free-flyer root is not actuated)."""
+    return [j for j in range(1, model.njoints) if model.joints[j].nq == 1 and model.joints[j].nv == 1]
+
+
+def override(names: list[str], values: np.ndarray, overrides: Mapping[str, float] | None) -> np.ndarray:
+    """``values`` with entries replaced per joint name (or ``"*"`` for all)."""
+    out = np.array(values, dtype=float)
+    for i, joint in enumerate(names):
+        if overrides:
+            out[i] = overrides.get(joint, overrides.get("*", out[i]))
+    return out

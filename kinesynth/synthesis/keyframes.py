@@ -1,0 +1,138 @@
+"""Keyframe motions: timed postures and the interpolation between them.
+
+Interpolation kinds:
+
+- ``"linear"``: piecewise-linear between consecutive keyframes.
+- ``"cubic"``: one C² cubic spline through all keyframes (SciPy ``CubicSpline``, ``bc_type="clamped"``), so
+  the velocity is zero at the first and last keyframe.
+- ``"minimum_jerk"``: per segment the minimum-jerk blend of Flash & Hogan (1985),
+  ``q(t) = q_i + (q_{i+1} - q_i) s(τ)``, ``s(τ) = 10τ³ - 15τ⁴ + 6τ⁵``, ``τ = (t - t_i) / (t_{i+1} - t_i)``;
+  velocity and acceleration are zero at every keyframe and each segment stays between its two keyframes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.interpolate import CubicSpline
+
+from kinesynth.trajectory import (
+    FloatArray,
+    Trajectory,
+    check_kind,
+    check_query_times,
+    linear_interpolate,
+    segment_index,
+    uniform_times,
+    validate_joint_names,
+    validate_positions,
+    validate_times,
+)
+
+__all__ = ["KEYFRAME_INTERPOLATIONS", "KeyframeMotion", "minimum_jerk_blend"]
+
+KEYFRAME_INTERPOLATIONS = ("linear", "cubic", "minimum_jerk")
+
+
+def minimum_jerk_blend(tau: ArrayLike) -> FloatArray:
+    """The minimum-jerk phase ``s(τ) = 10τ³ - 15τ⁴ + 6τ⁵`` for ``τ`` in [0, 1]."""
+    tau = np.asarray(tau, dtype=np.float64)
+    return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+
+
+class KeyframeMotion:
+    """Postures (K, n) at strictly increasing times (K,), K >= 2, and an interpolation kind."""
+
+    __slots__ = ("_interpolation", "_names", "_postures", "_spline", "_times")
+
+    def __init__(
+        self,
+        times: ArrayLike,
+        postures: ArrayLike,
+        joint_names: Sequence[str],
+        interpolation: str = "cubic",
+    ) -> None:
+        t = validate_times(times, item="keyframe", min_samples=2)
+        names = validate_joint_names(joint_names)
+        q = validate_positions(postures, t, names, field="postures", item="keyframe")
+        self._interpolation = check_kind(interpolation, KEYFRAME_INTERPOLATIONS, field="interpolation")
+        t.setflags(write=False)
+        q.setflags(write=False)
+        self._times, self._postures, self._names = t, q, names
+        self._spline = CubicSpline(t, q, axis=0, bc_type="clamped") if interpolation == "cubic" else None
+
+    @classmethod
+    def from_trajectory(cls, trajectory: Trajectory, interpolation: str = "cubic") -> KeyframeMotion:
+        """Keyframes at every sample of ``trajectory``."""
+        return cls(trajectory.times, trajectory.positions, trajectory.joint_names, interpolation)
+
+    def to_trajectory(self) -> Trajectory:
+        """The keyframes themselves as a trajectory (no interpolation)."""
+        return Trajectory(self._times, self._postures, self._names)
+
+    @property
+    def times(self) -> FloatArray:
+        """Keyframe times (K,) in seconds, read-only."""
+        return self._times
+
+    @property
+    def postures(self) -> FloatArray:
+        """Keyframe postures (K, n), read-only."""
+        return self._postures
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self._names)
+
+    @property
+    def interpolation(self) -> str:
+        return self._interpolation
+
+    @property
+    def n_keyframes(self) -> int:
+        return int(self._times.size)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self._names)
+
+    @property
+    def start_time(self) -> float:
+        return float(self._times[0])
+
+    @property
+    def end_time(self) -> float:
+        return float(self._times[-1])
+
+    @property
+    def duration(self) -> float:
+        return self.end_time - self.start_time
+
+    def __repr__(self) -> str:
+        return (
+            f"KeyframeMotion(n_keyframes={self.n_keyframes}, n_joints={self.n_joints}, "
+            f"t=[{self.start_time:g}, {self.end_time:g}] s, interpolation={self._interpolation!r})"
+        )
+
+    def at(self, t: ArrayLike) -> FloatArray:
+        """Posture(s) at time(s) ``t`` in [start_time, end_time]: (n,) for a scalar, ``t.shape + (n,)``."""
+        q = check_query_times(t, self.start_time, self.end_time)
+        if self._interpolation == "linear":
+            return linear_interpolate(self._times, self._postures, q)
+        if self._spline is not None:
+            return np.asarray(self._spline(q), dtype=np.float64)
+        return self._minimum_jerk(q)
+
+    def _minimum_jerk(self, q: FloatArray) -> FloatArray:
+        idx, tau = segment_index(self._times, q)
+        s = minimum_jerk_blend(tau)[..., None]
+        a, b = self._postures[idx], self._postures[idx + 1]
+        # Convex combination, exact at both keyframes; clipping removes rounding overshoot.
+        return np.clip((1.0 - s) * a + s * b, np.minimum(a, b), np.maximum(a, b))
+
+    def sample(self, rate_hz: float) -> Trajectory:
+        """Sample uniformly at ``rate_hz`` from the first to the last keyframe, the end time included."""
+        grid = uniform_times(self.start_time, self.end_time, rate_hz)
+        return Trajectory(grid, self.at(grid), self._names)
