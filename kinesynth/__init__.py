@@ -9,16 +9,20 @@ from kinesynth.errors import (
     TrajectoryFileError,
 )
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
+from kinesynth.synthesis.keyframes import KeyframeMotion
+from kinesynth.trajectory import Trajectory
 
 __all__ = [
     "CollisionDistances",
     "InfeasibleError",
     "InvalidInputError",
+    "KeyframeMotion",
     "KinesynthError",
     "KinesynthWarning",
     "Robot",
     "RobotLoadError",
     "TactileSkin",
+    "Trajectory",
     "TrajectoryFileError",
     "list_robots",
     "load_robot",
