@@ -202,6 +202,13 @@ class CollisionChecker:
         self.radii = np.array([bounding_radius(obj.geometry) for obj in geometry_model.geometryObjects])
         self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
         self.pair_reach = self.pair_radii.sum(axis=1)
+        # Pinocchio's distance requests warm-start GJK from the previous call on the same pair, so that
+        # results would depend on what was computed before (distances by up to GJK's tolerance, witness
+        # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead.
+        self.cold_guesses = [
+            (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy())
+            for r in self.geometry_data.distanceRequests
+        ]
 
     def sphere_centres(self) -> np.ndarray:
         """World centres of the bounding spheres for the current geometry placements (G, 3)."""
@@ -221,13 +228,19 @@ class CollisionChecker:
             result = self.sphere_bounds(None)
             result.exact[:] = result.distance < max_distance
         near = np.flatnonzero(result.exact)
-        exact = [pin.computeDistance(self.geometry_model, self.geometry_data, k) for k in near.tolist()]
+        exact = [self.narrow_phase(k) for k in near.tolist()]
         if exact:
             result.distance[near] = [r.min_distance for r in exact]
             result.point1[near] = [r.getNearestPoint1() for r in exact]
             result.point2[near] = [r.getNearestPoint2() for r in exact]
             result.normal[near] = [r.normal for r in exact]
         return result
+
+    def narrow_phase(self, k: int) -> coal.DistanceResult:
+        """coal's distance for pair ``k``, from the same initial guess at every call."""
+        request = self.geometry_data.distanceRequests[k]
+        request.cached_gjk_guess, request.cached_support_func_guess = self.cold_guesses[k]
+        return pin.computeDistance(self.geometry_model, self.geometry_data, k)
 
     def sphere_bounds(self, skip: np.ndarray | None) -> CollisionDistances:
         """Bounding-sphere lower bounds of every pair's distance, with points on the spheres."""

@@ -34,6 +34,7 @@ class RobotInfo:
     srdf_path: str | None
     pair_filter: PairFilterReport
     skin_count: int
+    feet: tuple[str, ...] = ()
 
 
 class Robot:
@@ -83,6 +84,11 @@ class Robot:
     def nq(self) -> int:
         """Number of actuated joints (the length of a posture)."""
         return len(self.joint_names)
+
+    @property
+    def feet(self) -> tuple[str, ...]:
+        """Frames of the soles (humanoids): the frames ``fixed_frames="feet"`` holds."""
+        return self.info.feet
 
     @property
     def has_floating_base(self) -> bool:
@@ -198,6 +204,21 @@ class Robot:
         if max_distance is not None and not np.isfinite(max_distance):
             raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
         return self._checker.distances(self.update_kinematics(q, base_pose), max_distance)
+
+    @cached_property
+    def reference_clearance(self) -> np.ndarray:
+        """Per active pair, its smallest distance over the named postures (m).
+
+        Some pairs sit closer than a typical safety margin by design (a shoulder link beside the
+        torso); projections cap a pair's margin at this clearance so the robot's own postures stay
+        feasible.
+        """
+        distances = [self.collision_distances(self._postures[name]).distance for name in self.posture_names]
+        return np.min(distances, axis=0) if distances else np.zeros(0)
+
+    def pair_margins(self, margin: float) -> np.ndarray:
+        """The safety margin applied to each active pair: ``margin``, capped at its reference clearance."""
+        return np.minimum(margin, self.reference_clearance)
 
     # ------------------------------------------------------------------------------------- skin
     @cached_property

@@ -41,6 +41,7 @@ class RobotSpec:
     acceleration_limit: dict[str, float] = field(default_factory=dict)
     velocity_limit: dict[str, float] = field(default_factory=dict)
     in_project: bool = False
+    feet: tuple[str, ...] = ()
 
 
 # Panda acceleration limits: Franka Emika's published joint limits (rad/s^2).
@@ -54,19 +55,22 @@ BUILTINS: dict[str, RobotSpec] = {
         RobotSpec(
             "talos", "humanoid", "talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf",
             "PAL Robotics TALOS humanoid (example-robot-data, reduced)", True, 90, "half_sitting",
+            feet=("left_sole_link", "right_sole_link"),
         ),
         RobotSpec(
             "g1", "humanoid", "g1_description/urdf/g1_29dof_rev_1_0.urdf", None,
             "Unitree G1 humanoid, 29 DOF (example-robot-data)", True, 90, None,
+            feet=("left_ankle_roll_link", "right_ankle_roll_link"),
         ),
         RobotSpec(
             "romeo", "humanoid", "romeo_description/urdf/romeo_small.urdf", "romeo_description/srdf/romeo_small.srdf",
             "Aldebaran Romeo humanoid (example-robot-data, small)", True, 90, "half_sitting",
+            feet=("l_sole", "r_sole"),
         ),
         RobotSpec(
             "icub", "humanoid", "icub_description/robots/icub_reduced.urdf", "icub_description/srdf/icub.srdf",
             "IIT iCub humanoid (example-robot-data, reduced)", True, 90, "half_sitting",
-            velocity_limit={"*": ICUB_VELOCITY},
+            velocity_limit={"*": ICUB_VELOCITY}, feet=("l_sole", "r_sole"),
         ),
         RobotSpec(
             "ur5", "arm", "ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf",
@@ -249,6 +253,7 @@ def build_robot(spec: RobotSpec, urdf: Path, srdf: Path | None, package_dirs: li
 
     report = filter_pairs(model, collision, str(srdf) if srdf else None, list(references.values()), randoms)
     robot_info = RobotInfo(
-        spec.name, spec.kind, spec.description, str(urdf), str(srdf) if srdf else None, report, spec.skin_count
+        spec.name, spec.kind, spec.description, str(urdf), str(srdf) if srdf else None, report, spec.skin_count,
+        spec.feet,
     )
     return Robot(model, collision, references, robot_info, spec.velocity_limit, spec.acceleration_limit)

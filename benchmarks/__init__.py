@@ -1,0 +1,1 @@
+"""Benchmark scripts; run them all with ``python benchmarks/run_all.py``."""

@@ -1,0 +1,239 @@
+"""The ``kinesynth`` command.
+
+Each subcommand is one ``add_<name>_command(subparsers)`` function that builds its parser and sets
+``handler``: a function ``(args, console) -> exit code``. To add a subcommand, write such a function and
+append it to ``COMMANDS``. Every ``KinesynthError`` raised by a handler is printed as one line
+``kinesynth: error: <message>`` on stderr and gives exit code 2; argparse usage errors give 2 as well.
+
+The table builders (``robots_table``, ``robot_summary_table``, ``joints_table``, ``pair_filter_table``)
+are public so that scripts can print the same tables as ``kinesynth robots``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+import kinesynth
+from kinesynth.errors import KinesynthError
+from kinesynth.robots import Robot, list_robots, load_robot
+
+PROG = "kinesynth"
+ERROR_EXIT = 2
+#: Console width when the output is not a terminal (a file, a pipe, a test): wide enough that tables
+#: keep one line per row.
+PIPE_WIDTH = 200
+
+Handler = Callable[[argparse.Namespace, Console], int]
+
+
+# ----------------------------------------------------------------------------------------------------
+# Tables
+# ----------------------------------------------------------------------------------------------------
+def make_console() -> Console:
+    """A rich console on stdout; off a terminal (and without ``COLUMNS``) PIPE_WIDTH columns wide."""
+    console = Console()
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console.width = PIPE_WIDTH
+    return console
+
+
+def _text(value: object) -> Text:
+    """A table cell shown literally (no rich markup in robot names or file paths)."""
+    return Text(str(value))
+
+
+def _number(value: float, digits: int = 3) -> Text:
+    return Text("inf" if np.isposinf(value) else "-inf" if np.isneginf(value) else f"{value:.{digits}f}")
+
+
+def joint_type(robot: Robot, index: int) -> str:
+    """``"revolute"`` or ``"prismatic"`` for actuated joint ``index`` of ``robot``."""
+    short = robot.model.joints[int(robot.joint_ids[index])].shortname()
+    return "prismatic" if "Prismatic" in short or short.startswith("JointModelP") else "revolute"
+
+
+def robots_table(names: Sequence[str] | None = None) -> Table:
+    """One row per robot: name, kind, DOF, active collision pairs, skin sensors, source."""
+    table = Table(title="kinesynth built-in robots")
+    table.add_column("name", no_wrap=True, style="bold")
+    table.add_column("kind")
+    table.add_column("DOF", justify="right")
+    table.add_column("active collision pairs", justify="right")
+    table.add_column("skin sensors", justify="right")
+    table.add_column("source")
+    for name in list_robots() if names is None else names:
+        robot = load_robot(name)
+        table.add_row(
+            _text(robot.name),
+            _text(robot.info.kind),
+            _text(robot.nq),
+            _text(len(robot.collision_pairs)),
+            _text(robot.info.skin_count),
+            _text(robot.info.source),
+        )
+    return table
+
+
+def robot_summary_table(robot: Robot) -> Table:
+    """Key facts of one robot: source files, DOF, floating base, named postures, pairs, skin."""
+    info = robot.info
+    table = Table(title=f"robot {robot.name}", show_header=False)
+    table.add_column("property", style="bold", no_wrap=True)
+    table.add_column("value")
+    base = "no"
+    if robot.base_pose is not None:
+        x, y, z = robot.base_pose[:3]
+        base = f"yes (held at base_pose: x={x:.3f} y={y:.3f} z={z:.3f} m)"
+    rows = [
+        ("kind", info.kind),
+        ("source", info.source),
+        ("URDF", info.urdf_path),
+        ("SRDF", info.srdf_path or "none"),
+        ("DOF (actuated joints)", robot.nq),
+        ("floating base", base),
+        ("named postures", ", ".join(robot.posture_names)),
+        ("collision geometries", robot.collision_model.ngeoms),
+        ("active collision pairs", len(robot.collision_pairs)),
+        ("skin sensors", info.skin_count),
+    ]
+    for key, value in rows:
+        table.add_row(_text(key), _text(value))
+    return table
+
+
+def joints_table(robot: Robot) -> Table:
+    """One row per actuated joint: position limits, velocity, acceleration and effort limits."""
+    table = Table(
+        title=f"{robot.name} joints",
+        caption="revolute: rad, rad/s, rad/s², N·m; prismatic: m, m/s, m/s², N",
+    )
+    table.add_column("joint", no_wrap=True)
+    table.add_column("type")
+    for header in ("lower", "upper", "velocity limit", "acceleration limit", "effort limit"):
+        table.add_column(header, justify="right")
+    for i, name in enumerate(robot.joint_names):
+        table.add_row(
+            _text(name),
+            _text(joint_type(robot, i)),
+            _number(robot.lower[i]),
+            _number(robot.upper[i]),
+            _number(robot.velocity_limit[i]),
+            _number(robot.acceleration_limit[i], 2),
+            _number(robot.effort_limit[i], 2),
+        )
+    return table
+
+
+def pair_filter_table(robot: Robot) -> Table:
+    """How the collision pairs were filtered: all pairs, each rule's removals, the active pairs."""
+    report = robot.info.pair_filter
+    table = Table(title=f"{robot.name} collision-pair filter")
+    table.add_column("step")
+    table.add_column("pairs", justify="right")
+    table.add_column("remaining", justify="right")
+    remaining = report.all_pairs
+    table.add_row(_text("all pairs"), _text(report.all_pairs), _text(remaining))
+    for label, removed in (
+        ("adjacent links", report.adjacent),
+        ("SRDF-disabled", report.srdf_disabled),
+        ("touching in reference postures", report.touching_reference),
+        ("always colliding", report.always_colliding),
+    ):
+        remaining -= removed
+        table.add_row(_text(label), _text(f"-{removed}" if removed else "0"), _text(remaining))
+    table.add_row(Text("active", style="bold"), _text(report.active), _text(report.active))
+    return table
+
+
+def print_robot(console: Console, robot: Robot) -> None:
+    """Everything ``kinesynth robots show`` prints about ``robot``."""
+    console.print(robot_summary_table(robot))
+    console.print(joints_table(robot))
+    console.print(pair_filter_table(robot))
+
+
+# ----------------------------------------------------------------------------------------------------
+# Subcommands
+# ----------------------------------------------------------------------------------------------------
+def add_robots_command(subparsers: argparse._SubParsersAction) -> None:
+    robots = subparsers.add_parser(
+        "robots",
+        help="list the built-in robots, or show one robot's joints and collision pairs",
+        description="Without an action: a table of every built-in robot. 'show NAME': one robot in detail.",
+    )
+    robots.set_defaults(handler=run_robots_list)
+    actions = robots.add_subparsers(dest="robots_action", metavar="ACTION")
+    show = actions.add_parser(
+        "show",
+        help="joints, limits, named postures, floating base and collision-pair filter of one robot",
+        description="Joints, limits, named postures, floating base and collision-pair filter of one robot.",
+    )
+    show.add_argument(
+        "name", metavar="NAME", help=f"a built-in robot ({', '.join(list_robots())}) or a .urdf path"
+    )
+    show.set_defaults(handler=run_robots_show)
+
+
+def run_robots_list(args: argparse.Namespace, console: Console) -> int:
+    console.print(robots_table())
+    return 0
+
+
+def run_robots_show(args: argparse.Namespace, console: Console) -> int:
+    print_robot(console, load_robot(args.name))
+    return 0
+
+
+#: Subcommand builders, in the order ``kinesynth --help`` lists them.
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_robots_command]
+
+
+# ----------------------------------------------------------------------------------------------------
+# Entry point
+# ----------------------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="kinesynth: robot motion synthesis and editing by optimisation.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {kinesynth.__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for add_command in COMMANDS:
+        add_command(subparsers)
+    return parser
+
+
+def one_line(message: str) -> str:
+    """``message`` on a single line (multi-line solver or parser messages joined with '; ')."""
+    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``kinesynth`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:  # --help, --version and usage errors
+        code = exit_.code
+        return 0 if code is None else code if isinstance(code, int) else ERROR_EXIT
+    handler: Handler = args.handler
+    try:
+        return handler(args, make_console())
+    except KinesynthError as error:
+        print(f"{PROG}: error: {one_line(str(error)) or type(error).__name__}", file=sys.stderr)
+        return ERROR_EXIT
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,330 @@
+"""Convex collision model: named postures are collision-free, distances are coal's narrow phase
+(computed here independently with ``pinocchio.computeDistances``), the broad phase only skips pairs
+that are certainly far, and collision-pair filtering removes what it says it removes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import kinesynth as ks
+
+BUILTIN_ROBOTS = ("talos", "g1", "romeo", "icub", "ur5", "panda", "isac_arm")
+HUMANOIDS = ("talos", "g1", "romeo", "icub")
+REFERENCE_POSTURES = [(name, "neutral") for name in BUILTIN_ROBOTS] + [
+    (name, "standing") for name in HUMANOIDS
+]
+#: Robots compared with the narrow phase, at their reference posture and a few random in-limit postures.
+NARROW_PHASE_ROBOTS = ("talos", "g1", "ur5")
+RANDOM_SEEDS = (11, 12, 13)
+
+
+def reference_posture(robot: ks.Robot) -> str:
+    return "standing" if robot.has_floating_base else "neutral"
+
+
+def postures(robot: ks.Robot) -> list[np.ndarray]:
+    """The reference posture and seeded random postures within the limits."""
+    out = [robot.posture(reference_posture(robot))]
+    out += [np.random.default_rng(seed).uniform(robot.lower, robot.upper) for seed in RANDOM_SEEDS]
+    return out
+
+
+def narrow_phase(robot: ks.Robot, q: np.ndarray) -> dict[str, np.ndarray]:
+    """coal's distances over the robot's active pairs, from fresh Pinocchio data (no broad phase)."""
+    data = robot.model.createData()
+    geometry_data = pin.GeometryData(robot.collision_model)
+    pin.computeDistances(robot.model, data, robot.collision_model, geometry_data, robot.to_configuration(q))
+    results = geometry_data.distanceResults
+    return {
+        "distance": np.array([r.min_distance for r in results]),
+        "point1": np.array([r.getNearestPoint1() for r in results]).reshape(-1, 3),
+        "point2": np.array([r.getNearestPoint2() for r in results]).reshape(-1, 3),
+        "normal": np.array([r.normal for r in results]).reshape(-1, 3),
+    }
+
+
+# ------------------------------------------------------------------------------ reference postures
+@pytest.mark.parametrize(("name", "posture"), REFERENCE_POSTURES)
+def test_reference_posture_is_collision_free(
+    robots: dict[str, ks.Robot], name: str, posture: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = robots[name]
+    distances = robot.collision_distances(robot.posture(posture))
+    report = f"{name} {posture}: min distance {distances.min_distance:.6f} m between {distances.closest_pair}"
+    with capsys.disabled():
+        print(f"\n  {report}")
+    assert len(distances) == len(robot.collision_pairs) > 0
+    assert distances.min_distance > 0, report
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+def test_every_named_posture_is_collision_free(robots: dict[str, ks.Robot], name: str) -> None:
+    robot = robots[name]
+    for posture in robot.posture_names:
+        distances = robot.collision_distances(robot.posture(posture))
+        assert distances.min_distance > 0, (
+            f"{name} {posture}: min distance {distances.min_distance} between {distances.closest_pair}"
+        )
+
+
+# ---------------------------------------------------------------------------------- narrow phase
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+def test_pairs_and_names_follow_the_collision_model(robots: dict[str, ks.Robot], name: str) -> None:
+    robot = robots[name]
+    model, geometry = robot.model, robot.collision_model
+    distances = robot.collision_distances(robot.posture("neutral"))
+    expected = np.array([(p.first, p.second) for p in geometry.collisionPairs]).reshape(-1, 2)
+    np.testing.assert_array_equal(distances.pairs, expected)
+    links = [model.frames[obj.parentFrame].name for obj in geometry.geometryObjects]
+    names = tuple((links[a], links[b]) for a, b in expected.tolist())
+    assert distances.pair_names == robot.collision_pairs == names
+    for array in (distances.point1, distances.point2, distances.normal):
+        assert array.shape == (len(expected), 3)
+
+
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+def test_without_broad_phase_distances_are_the_narrow_phase(robots: dict[str, ks.Robot], name: str) -> None:
+    robot = robots[name]
+    for k, q in enumerate(postures(robot)):
+        ours = robot.collision_distances(q, max_distance=None)
+        theirs = narrow_phase(robot, q)
+        assert ours.exact.all()
+        for key in ("distance", "point1", "point2", "normal"):
+            np.testing.assert_allclose(
+                getattr(ours, key), theirs[key], rtol=0, atol=1e-9, err_msg=f"{name} #{k} {key}"
+            )
+
+
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+def test_distances_depend_on_the_posture_only(robots: dict[str, ks.Robot], name: str) -> None:
+    """The same posture gives the same result whatever was computed before (robots are shared)."""
+    robot = robots[name]
+    first, second, third = postures(robot)[1:]
+    before = robot.collision_distances(first)
+    robot.collision_distances(second)
+    robot.collision_distances(third)
+    after = robot.collision_distances(first)
+    for key in ("distance", "point1", "point2", "normal"):
+        np.testing.assert_array_equal(getattr(before, key), getattr(after, key), err_msg=key)
+
+
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+def test_witness_points_and_normal_conventions(robots: dict[str, ks.Robot], name: str) -> None:
+    """For separated pairs: |p2 - p1| = d and the normal points from body 1 to body 2."""
+    robot = robots[name]
+    for q in postures(robot):
+        distances = robot.collision_distances(q)
+        separated = distances.distance > 1e-4
+        assert separated.any()
+        gap = distances.point2[separated] - distances.point1[separated]
+        np.testing.assert_allclose(np.linalg.norm(gap, axis=1), distances.distance[separated], atol=1e-6)
+        np.testing.assert_allclose(np.linalg.norm(distances.normal, axis=1), 1.0, atol=1e-9)
+        np.testing.assert_allclose(
+            np.einsum("ij,ij->i", gap, distances.normal[separated]), distances.distance[separated], atol=1e-6
+        )
+
+
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+@pytest.mark.parametrize("max_distance", [0.02, 0.1])
+def test_broad_phase_skips_only_far_pairs(
+    robots: dict[str, ks.Robot], name: str, max_distance: float
+) -> None:
+    robot = robots[name]
+    skipped_somewhere = computed_somewhere = False
+    for k, q in enumerate(postures(robot)):
+        true = narrow_phase(robot, q)
+        ours = robot.collision_distances(q, max_distance=max_distance)
+        skipped = ~ours.exact
+        skipped_somewhere |= bool(skipped.any())
+        computed_somewhere |= bool(ours.exact.any())
+        # Skipped pairs carry a lower bound of their true distance, and it is at least max_distance.
+        assert np.all(ours.distance[skipped] >= max_distance), f"{name} #{k}"
+        assert np.all(ours.distance[skipped] <= true["distance"][skipped] + 1e-12), f"{name} #{k}"
+        # Every pair truly closer than max_distance went through the narrow phase.
+        near = true["distance"] < max_distance
+        assert ours.exact[near].all(), f"{name} #{k}: pairs closer than {max_distance} were skipped"
+        for key in ("distance", "point1", "point2", "normal"):
+            np.testing.assert_allclose(
+                getattr(ours, key)[ours.exact],
+                true[key][ours.exact],
+                rtol=0,
+                atol=1e-9,
+                err_msg=f"{name} #{k} {key}",
+            )
+        # Callers select pairs by threshold: the near ones are all there.
+        assert set(np.flatnonzero(near)) <= set(ours.within(max_distance))
+    assert skipped_somewhere and computed_somewhere, "the broad phase was never exercised"
+
+
+# -------------------------------------------------------------------------------- pair filtering
+def urdf_adjacent_links(path: str) -> set[frozenset[str]]:
+    root = ET.parse(path).getroot()
+    return {
+        frozenset((joint.find("parent").get("link"), joint.find("child").get("link")))
+        for joint in root.findall("joint")
+    }
+
+
+def srdf_disabled_links(path: str) -> set[frozenset[str]]:
+    root = ET.parse(path).getroot()
+    return {frozenset((d.get("link1"), d.get("link2"))) for d in root.iter("disable_collisions")}
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+def test_pair_filter_report_adds_up(robots: dict[str, ks.Robot], name: str) -> None:
+    robot = robots[name]
+    report = robot.info.pair_filter
+    objects = robot.collision_model.geometryObjects
+    # Pinocchio never pairs two geometries of the same rigid body (same joint).
+    different_bodies = sum(1 for a, b in itertools.combinations(objects, 2) if a.parentJoint != b.parentJoint)
+    assert report.all_pairs == different_bodies
+    removed = report.adjacent + report.srdf_disabled + report.touching_reference + report.always_colliding
+    assert min(report.adjacent, report.srdf_disabled, report.touching_reference, report.always_colliding) >= 0
+    assert report.all_pairs - removed == report.active == len(robot.collision_pairs)
+    assert len(robot.collision_model.collisionPairs) == report.active
+    assert report.adjacent > 0
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+def test_no_active_pair_is_adjacent_or_srdf_disabled(robots: dict[str, ks.Robot], name: str) -> None:
+    robot = robots[name]
+    active = {frozenset(pair) for pair in robot.collision_pairs}
+    assert all(len(pair) == 2 for pair in active), "a pair within one link is active"
+    adjacent = active & urdf_adjacent_links(robot.info.urdf_path)
+    assert not adjacent, f"{name}: adjacent links in active pairs: {sorted(map(sorted, adjacent))}"
+    if robot.info.srdf_path is not None:
+        disabled = active & srdf_disabled_links(robot.info.srdf_path)
+        assert not disabled, f"{name}: SRDF-disabled pairs still active: {sorted(map(sorted, disabled))}"
+
+
+@pytest.mark.parametrize("name", ["talos", "ur5", "panda", "isac_arm"])
+def test_srdf_disabled_pairs_were_removed(robots: dict[str, ks.Robot], name: str) -> None:
+    assert robots[name].info.pair_filter.srdf_disabled > 0
+
+
+def test_g1_has_no_srdf(robots: dict[str, ks.Robot]) -> None:
+    g1 = robots["g1"]
+    assert g1.info.srdf_path is None
+    assert g1.info.pair_filter.srdf_disabled == 0
+
+
+# A tiny robot: `base` carries a wide flat box A; `tip` (two revolute joints about z away, through the
+# geometry-less `mid`) carries a small box B 0.5 m from the axis. At angle 0 (the neutral posture) B is
+# 0.05 m from A; past about 0.09 rad of total rotation it overlaps A, which is almost every posture.
+# A second branch, 3 m above, carries box D on `arm1` (adjacent to the base) and box C on `arm2`.
+SYNTHETIC_URDF = """<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="base">
+    <inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0.55 0"/><geometry><box size="2.0 0.9 0.2"/></geometry></collision>
+  </link>
+  <link name="mid">
+    <inertial><mass value="0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="tip">
+    <inertial><mass value="0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.5 0 0"/><geometry><box size="0.1 0.1 0.1"/></geometry></collision>
+  </link>
+  <link name="arm1">
+    <inertial><mass value="0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>
+  </link>
+  <link name="arm2">
+    <inertial><mass value="0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="mid"/><axis xyz="0 0 1"/>
+    <limit lower="{lower}" upper="{upper}" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="mid"/><child link="tip"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j3" type="revolute">
+    <parent link="base"/><child link="arm1"/><origin xyz="0 0 3"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j4" type="revolute">
+    <parent link="arm1"/><child link="arm2"/><origin xyz="0 0 0.5"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+SYNTHETIC_SRDF = """<?xml version="1.0"?>
+<robot name="{name}">
+  <disable_collisions link1="tip" link2="arm2" reason="Never"/>
+</robot>
+"""
+
+
+def write_synthetic(directory: Path, name: str, lower: float = 0.0, upper: float = 1.0) -> Path:
+    path = directory / f"{name}.urdf"
+    path.write_text(SYNTHETIC_URDF.format(name=name, lower=lower, upper=upper))
+    return path
+
+
+def active_links(robot: ks.Robot) -> set[frozenset[str]]:
+    return {frozenset(pair) for pair in robot.collision_pairs}
+
+
+def test_random_sample_rule_removes_an_almost_always_colliding_pair(tmp_path: Path) -> None:
+    path = write_synthetic(tmp_path, "synthetic_random_rule")
+    robot = ks.load_robot(path)
+    assert ks.load_robot(str(path)) is robot
+    assert robot.info.srdf_path is None
+    # The pair is apart in the neutral posture and overlaps almost everywhere else.
+    neutral = robot.collision_distances(robot.posture("neutral"))
+    assert neutral.min_distance > 0.04
+    report = robot.info.pair_filter
+    assert report.all_pairs == 6
+    assert report.adjacent == 2  # base-arm1, arm1-arm2
+    assert report.srdf_disabled == 0
+    assert report.touching_reference == 0
+    assert report.always_colliding == 1
+    assert report.active == 3
+    assert active_links(robot) == {
+        frozenset(("base", "arm2")),
+        frozenset(("tip", "arm1")),
+        frozenset(("tip", "arm2")),
+    }
+
+
+def test_random_sample_rule_is_skipped_when_the_srdf_disables_pairs(tmp_path: Path) -> None:
+    urdf = write_synthetic(tmp_path, "synthetic_with_srdf")
+    srdf = tmp_path / "synthetic_with_srdf.srdf"
+    srdf.write_text(SYNTHETIC_SRDF.format(name="synthetic_with_srdf"))
+    robot = ks.load_robot(urdf, srdf=srdf)
+    report = robot.info.pair_filter
+    assert (report.adjacent, report.srdf_disabled, report.touching_reference, report.always_colliding) == (
+        2,
+        1,
+        0,
+        0,
+    )
+    assert active_links(robot) == {
+        frozenset(("base", "tip")),
+        frozenset(("base", "arm2")),
+        frozenset(("tip", "arm1")),
+    }
+
+
+def test_pair_touching_in_the_neutral_posture_is_removed(tmp_path: Path) -> None:
+    # j1 limited to [0.5, 1.5]: the neutral posture (0 clipped to 0.5) already has B inside A.
+    robot = ks.load_robot(write_synthetic(tmp_path, "synthetic_touching", lower=0.5, upper=1.5))
+    report = robot.info.pair_filter
+    assert (report.adjacent, report.touching_reference, report.always_colliding, report.active) == (
+        2,
+        1,
+        0,
+        3,
+    )
+    assert frozenset(("base", "tip")) not in active_links(robot)
+    assert robot.collision_distances(robot.posture("neutral")).min_distance > 0
