@@ -9,6 +9,8 @@ from kinesynth.errors import (
     TrajectoryFileError,
 )
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
+from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
+from kinesynth.solvers.timing import time_parameterize
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.trajectory import Trajectory
 
@@ -19,12 +21,17 @@ __all__ = [
     "KeyframeMotion",
     "KinesynthError",
     "KinesynthWarning",
+    "PostureResult",
     "Robot",
     "RobotLoadError",
     "TactileSkin",
     "Trajectory",
     "TrajectoryFileError",
+    "apply_edit",
     "list_robots",
     "load_robot",
+    "project_posture",
+    "project_postures",
+    "time_parameterize",
 ]
 __version__ = "0.1.0"

@@ -548,8 +548,128 @@ def _read_npz(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
     return arrays["times"], arrays["positions"], names.tolist()
 
 
-_WRITERS: dict[str, Writer] = {"csv": _write_csv, "json": _write_json, "npz": _write_npz}
-_READERS: dict[str, Reader] = {"csv": _read_csv, "json": _read_json, "npz": _read_npz}
+# --- format "joint_trajectory": a ROS 2 trajectory_msgs/JointTrajectory message as JSON ---------------
+# {"header": {"stamp": {"sec", "nanosec"}, "frame_id": ""}, "joint_names": [...], "points": [{"positions",
+# "velocities", "accelerations", "effort": [], "time_from_start": {"sec", "nanosec"}}, ...]}. The stamp is
+# the trajectory's start time and time_from_start counts from it, both as whole nanoseconds (ROS 2
+# builtin_interfaces: int32 sec, uint32 nanosec in [0, 1e9)); velocities and accelerations are the finite
+# differences of Trajectory.velocities() / accelerations(). Reading gives back the positions exactly
+# (JSON floats are written as their shortest repr) and the times to 1 ns; velocities and accelerations
+# are checked for shape but not used. Only ``format="joint_trajectory"`` selects it (.json is ours).
+_NS_PER_S = 1_000_000_000
+_INT32_MAX = 2**31 - 1
+
+
+def _ros_time(nanoseconds: int, field: str) -> dict[str, int]:
+    sec, nanosec = divmod(nanoseconds, _NS_PER_S)
+    if not -_INT32_MAX - 1 <= sec <= _INT32_MAX:
+        raise InvalidInputError(f"{field} of {nanoseconds / 1e9!r} s does not fit a ROS 2 int32 sec field")
+    return {"sec": sec, "nanosec": nanosec}
+
+
+def _write_joint_trajectory(traj: Trajectory, fh: BinaryIO) -> None:
+    stamps = [round(float(t) * 1e9) for t in traj.times]  # absolute whole nanoseconds, then offsets
+    start_ns = stamps[0]
+    offsets = [stamp - start_ns for stamp in stamps]
+    for i in range(1, len(offsets)):
+        if offsets[i] <= offsets[i - 1]:
+            raise InvalidInputError(
+                f"times[{i - 1}]={traj.times[i - 1]!r} and times[{i}]={traj.times[i]!r} are less than 1 ns apart; "
+                "format 'joint_trajectory' stores times as whole nanoseconds"
+            )
+    velocities, accelerations = traj.velocities(), traj.accelerations()
+    points = [
+        {
+            "positions": traj.positions[i].tolist(),
+            "velocities": velocities[i].tolist(),
+            "accelerations": accelerations[i].tolist(),
+            "effort": [],
+            "time_from_start": _ros_time(offset, f"time_from_start of sample {i}"),
+        }
+        for i, offset in enumerate(offsets)
+    ]
+    doc = {
+        "header": {"stamp": _ros_time(start_ns, "start time"), "frame_id": ""},
+        "joint_names": traj.joint_names,
+        "points": points,
+    }
+    fh.write((json.dumps(doc, allow_nan=False) + "\n").encode("utf-8"))
+
+
+def _ros_nanoseconds(path: Path, field: str, value: object) -> int:
+    if not isinstance(value, dict):
+        raise _file_error(
+            path, f"field {field!r} must be an object {{'sec': int, 'nanosec': int}}, got {value!r}"
+        )
+    sec, nanosec = value.get("sec"), value.get("nanosec")
+    if not isinstance(sec, int) or isinstance(sec, bool) or not -_INT32_MAX - 1 <= sec <= _INT32_MAX:
+        raise _file_error(path, f"field '{field}.sec' must be an int32, got {sec!r}")
+    if not isinstance(nanosec, int) or isinstance(nanosec, bool) or not 0 <= nanosec < _NS_PER_S:
+        raise _file_error(
+            path, f"field '{field}.nanosec' must be an integer in [0, 999999999], got {nanosec!r}"
+        )
+    return sec * _NS_PER_S + nanosec
+
+
+def _read_joint_trajectory(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+    with open(path, encoding="utf-8") as fh:
+        try:
+            doc = json.load(fh)
+        except json.JSONDecodeError as err:
+            raise _file_error(
+                path, f"line {err.lineno}, column {err.colno}: invalid JSON: {err.msg}"
+            ) from None
+    if not isinstance(doc, dict):
+        raise _file_error(
+            path, f"top level must be a JSON object (a JointTrajectory), got {type(doc).__name__}"
+        )
+    missing = [key for key in ("joint_names", "points") if key not in doc]
+    if missing:
+        raise _file_error(path, f"missing field(s) {missing} of a JointTrajectory message")
+    names, points = doc["joint_names"], doc["points"]
+    if not isinstance(names, list):
+        raise _file_error(path, f"field 'joint_names' must be a list of strings, got {type(names).__name__}")
+    if not isinstance(points, list) or not points:
+        raise _file_error(path, "field 'points' must be a non-empty list of JointTrajectoryPoint objects")
+    header = doc.get("header", {})
+    if not isinstance(header, dict):
+        raise _file_error(path, f"field 'header' must be an object, got {type(header).__name__}")
+    start_ns = _ros_nanoseconds(path, "header.stamp", header["stamp"]) if "stamp" in header else 0
+    offsets, positions = [], []
+    for i, point in enumerate(points):
+        if not isinstance(point, dict):
+            raise _file_error(path, f"field 'points[{i}]' must be an object, got {type(point).__name__}")
+        if "positions" not in point or "time_from_start" not in point:
+            raise _file_error(path, f"field 'points[{i}]' needs 'positions' and 'time_from_start'")
+        row = _json_vector(path, f"points[{i}].positions", point["positions"])
+        if len(row) != len(names):
+            raise _file_error(
+                path, f"field 'points[{i}].positions' has {len(row)} values, expected {len(names)}"
+            )
+        for key in ("velocities", "accelerations", "effort"):
+            values = _json_vector(path, f"points[{i}].{key}", point.get(key, []))
+            if len(values) not in (0, len(names)):
+                raise _file_error(
+                    path, f"field 'points[{i}].{key}' has {len(values)} values, expected 0 or {len(names)}"
+                )
+        offsets.append(_ros_nanoseconds(path, f"points[{i}].time_from_start", point["time_from_start"]))
+        positions.append(row)
+    times = [(start_ns + offset) / 1e9 for offset in offsets]
+    return times, positions, names
+
+
+_WRITERS: dict[str, Writer] = {
+    "csv": _write_csv,
+    "json": _write_json,
+    "npz": _write_npz,
+    "joint_trajectory": _write_joint_trajectory,
+}
+_READERS: dict[str, Reader] = {
+    "csv": _read_csv,
+    "json": _read_json,
+    "npz": _read_npz,
+    "joint_trajectory": _read_joint_trajectory,
+}
 _SUFFIXES: dict[str, str] = {".csv": "csv", ".json": "json", ".npz": "npz"}
 
 

@@ -319,7 +319,7 @@ def test_json_layout(tmp_path) -> None:
     }
 
 
-@pytest.mark.parametrize("fmt", ["joint_trajectory", "yaml", 3])
+@pytest.mark.parametrize("fmt", ["yaml", 3])
 def test_unsupported_format(tmp_path, fmt) -> None:
     traj = random_trajectory()
     with pytest.raises(InvalidInputError, match=r"unsupported trajectory format .*'csv', 'json', 'npz'"):

@@ -162,18 +162,24 @@ def filter_pairs(
     """
     geometry_model.addAllCollisionPairs()
     total = len(geometry_model.collisionPairs)
-    set_pairs(geometry_model, [p for p in current_pairs(geometry_model) if not adjacent(model, geometry_model, *p)])
+    set_pairs(
+        geometry_model, [p for p in current_pairs(geometry_model) if not adjacent(model, geometry_model, *p)]
+    )
     after_adjacent = len(geometry_model.collisionPairs)
     if srdf_path is not None:
         pin.removeCollisionPairs(model, geometry_model, srdf_path, False)
     after_srdf = len(geometry_model.collisionPairs)
     touching = pair_collisions(model, geometry_model, reference_configurations).any(axis=0)
-    set_pairs(geometry_model, [p for p, t in zip(current_pairs(geometry_model), touching, strict=True) if not t])
+    set_pairs(
+        geometry_model, [p for p, t in zip(current_pairs(geometry_model), touching, strict=True) if not t]
+    )
     after_touching = len(geometry_model.collisionPairs)
     if after_srdf == after_adjacent:
         colliding = pair_collisions(model, geometry_model, random_configurations())
         always = colliding.mean(axis=0) >= ALWAYS_COLLIDING_FRACTION
-        set_pairs(geometry_model, [p for p, a in zip(current_pairs(geometry_model), always, strict=True) if not a])
+        set_pairs(
+            geometry_model, [p for p, a in zip(current_pairs(geometry_model), always, strict=True) if not a]
+        )
     active = len(geometry_model.collisionPairs)
     return PairFilterReport(
         all_pairs=total,
@@ -197,7 +203,8 @@ class CollisionChecker:
         self.geometry_data = pin.GeometryData(geometry_model)
         self.pairs = np.array(current_pairs(geometry_model), dtype=int).reshape(-1, 2)
         self.pair_names = tuple(
-            (link_name(model, geometry_model, int(a)), link_name(model, geometry_model, int(b))) for a, b in self.pairs
+            (link_name(model, geometry_model, int(a)), link_name(model, geometry_model, int(b)))
+            for a, b in self.pairs
         )
         self.radii = np.array([bounding_radius(obj.geometry) for obj in geometry_model.geometryObjects])
         self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
@@ -248,7 +255,13 @@ class CollisionChecker:
         if skip is not None and not skip.any():
             empty = np.empty((n, 3))
             return CollisionDistances(
-                np.empty(n), empty, empty.copy(), empty.copy(), self.pair_names, self.pairs, np.ones(n, dtype=bool)
+                np.empty(n),
+                empty,
+                empty.copy(),
+                empty.copy(),
+                self.pair_names,
+                self.pairs,
+                np.ones(n, dtype=bool),
             )
         centres = self.sphere_centres()
         c1, c2 = centres[self.pairs[:, 0]], centres[self.pairs[:, 1]]

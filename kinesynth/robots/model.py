@@ -76,7 +76,13 @@ class Robot:
         self._checker = CollisionChecker(model, collision_model)
         self._configuration_template = pin.neutral(model)
         self._fk_key: bytes | None = None
-        for array in (self.lower, self.upper, self.velocity_limit, self.effort_limit, self.acceleration_limit):
+        for array in (
+            self.lower,
+            self.upper,
+            self.velocity_limit,
+            self.effort_limit,
+            self.acceleration_limit,
+        ):
             array.setflags(write=False)
 
     # ----------------------------------------------------------------------------------- basics
@@ -110,7 +116,9 @@ class Robot:
         """``q`` as a float array of the right length, finite; raises naming what is wrong."""
         array = np.asarray(q, dtype=float)
         if array.shape != (self.nq,):
-            raise InvalidInputError(f"{what} for robot {self.name!r} must have shape ({self.nq},), got {array.shape}")
+            raise InvalidInputError(
+                f"{what} for robot {self.name!r} must have shape ({self.nq},), got {array.shape}"
+            )
         bad = np.flatnonzero(~np.isfinite(array))
         if len(bad):
             raise InvalidInputError(f"{what} has a non-finite value at joint {self.joint_names[bad[0]]!r}")
@@ -140,7 +148,9 @@ class Robot:
         if self.has_floating_base:
             pose = self.base_pose if base_pose is None else np.asarray(base_pose, dtype=float)
             if pose.shape != (7,):
-                raise InvalidInputError(f"base_pose must be (x, y, z, qx, qy, qz, qw), got shape {pose.shape}")
+                raise InvalidInputError(
+                    f"base_pose must be (x, y, z, qx, qy, qz, qw), got shape {pose.shape}"
+                )
             configuration[:7] = pose
         elif base_pose is not None:
             raise InvalidInputError(f"robot {self.name!r} has a fixed base; base_pose must be None")
@@ -179,7 +189,9 @@ class Robot:
     ) -> np.ndarray:
         """Frame Jacobian (6, n): linear rows first; columns over actuated joints (and the base's six)."""
         configuration = self.to_configuration(q, base_pose)
-        jacobian = pin.computeFrameJacobian(self.model, self.data, configuration, self.frame_id(frame), reference)
+        jacobian = pin.computeFrameJacobian(
+            self.model, self.data, configuration, self.frame_id(frame), reference
+        )
         self._fk_key = None
         return jacobian if include_base else jacobian[:, self.v_index]
 

@@ -45,7 +45,9 @@ class RobotSpec:
 
 
 # Panda acceleration limits: Franka Emika's published joint limits (rad/s^2).
-PANDA_ACCELERATION = {f"panda_joint{i + 1}": a for i, a in enumerate([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])}
+PANDA_ACCELERATION = {
+    f"panda_joint{i + 1}": a for i, a in enumerate([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+}
 # iCub's URDF carries a placeholder of 100 rad/s; its motors reach about 10 rad/s at the joints.
 ICUB_VELOCITY = 10.0
 
@@ -53,37 +55,78 @@ BUILTINS: dict[str, RobotSpec] = {
     spec.name: spec
     for spec in [
         RobotSpec(
-            "talos", "humanoid", "talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf",
-            "PAL Robotics TALOS humanoid (example-robot-data, reduced)", True, 90, "half_sitting",
+            "talos",
+            "humanoid",
+            "talos_data/robots/talos_reduced.urdf",
+            "talos_data/srdf/talos.srdf",
+            "PAL Robotics TALOS humanoid (example-robot-data, reduced)",
+            True,
+            90,
+            "half_sitting",
             feet=("left_sole_link", "right_sole_link"),
         ),
         RobotSpec(
-            "g1", "humanoid", "g1_description/urdf/g1_29dof_rev_1_0.urdf", None,
-            "Unitree G1 humanoid, 29 DOF (example-robot-data)", True, 90, None,
+            "g1",
+            "humanoid",
+            "g1_description/urdf/g1_29dof_rev_1_0.urdf",
+            None,
+            "Unitree G1 humanoid, 29 DOF (example-robot-data)",
+            True,
+            90,
+            None,
             feet=("left_ankle_roll_link", "right_ankle_roll_link"),
         ),
         RobotSpec(
-            "romeo", "humanoid", "romeo_description/urdf/romeo_small.urdf", "romeo_description/srdf/romeo_small.srdf",
-            "Aldebaran Romeo humanoid (example-robot-data, small)", True, 90, "half_sitting",
+            "romeo",
+            "humanoid",
+            "romeo_description/urdf/romeo_small.urdf",
+            "romeo_description/srdf/romeo_small.srdf",
+            "Aldebaran Romeo humanoid (example-robot-data, small)",
+            True,
+            90,
+            "half_sitting",
             feet=("l_sole", "r_sole"),
         ),
         RobotSpec(
-            "icub", "humanoid", "icub_description/robots/icub_reduced.urdf", "icub_description/srdf/icub.srdf",
-            "IIT iCub humanoid (example-robot-data, reduced)", True, 90, "half_sitting",
-            velocity_limit={"*": ICUB_VELOCITY}, feet=("l_sole", "r_sole"),
+            "icub",
+            "humanoid",
+            "icub_description/robots/icub_reduced.urdf",
+            "icub_description/srdf/icub.srdf",
+            "IIT iCub humanoid (example-robot-data, reduced)",
+            True,
+            90,
+            "half_sitting",
+            velocity_limit={"*": ICUB_VELOCITY},
+            feet=("l_sole", "r_sole"),
         ),
         RobotSpec(
-            "ur5", "arm", "ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf",
-            "Universal Robots UR5 arm (example-robot-data)", False, 30,
+            "ur5",
+            "arm",
+            "ur_description/urdf/ur5_robot.urdf",
+            "ur_description/srdf/ur5.srdf",
+            "Universal Robots UR5 arm (example-robot-data)",
+            False,
+            30,
         ),
         RobotSpec(
-            "panda", "arm", "panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf",
-            "Franka Emika Panda arm with gripper (example-robot-data)", False, 30,
+            "panda",
+            "arm",
+            "panda_description/urdf/panda.urdf",
+            "panda_description/srdf/panda.srdf",
+            "Franka Emika Panda arm with gripper (example-robot-data)",
+            False,
+            30,
             acceleration_limit=PANDA_ACCELERATION,
         ),
         RobotSpec(
-            "isac_arm", "arm", "isac_arm.urdf", "isac_arm.srdf",
-            "ISAC-style 6-DOF right arm on a fixed torso (kinesynth)", False, 20, in_project=True,
+            "isac_arm",
+            "arm",
+            "isac_arm.urdf",
+            "isac_arm.srdf",
+            "ISAC-style 6-DOF right arm on a fixed torso (kinesynth)",
+            False,
+            20,
+            in_project=True,
         ),
     ]
 }
@@ -96,7 +139,7 @@ def list_robots() -> list[str]:
 
 def example_robot_data_share() -> Path:
     """The ``share`` folder that holds example-robot-data (its mesh URIs are ``package://``-relative)."""
-    roots = [Path(p) for p in site.getsitepackages() + [site.getusersitepackages()]] + [Path(sys.prefix)]
+    roots = [*(Path(p) for p in [*site.getsitepackages(), site.getusersitepackages()]), Path(sys.prefix)]
     for root in roots:
         share = root / "cmeel.prefix" / "share"
         if (share / "example-robot-data" / "robots").is_dir():
@@ -117,7 +160,9 @@ def resolve(spec: RobotSpec) -> tuple[Path, Path | None, list[str]]:
     return robots / spec.urdf, robots / spec.srdf if spec.srdf else None, [str(share)]
 
 
-def load_robot(name_or_path: str | Path, *, floating_base: bool | None = None, srdf: str | Path | None = None) -> Robot:
+def load_robot(
+    name_or_path: str | Path, *, floating_base: bool | None = None, srdf: str | Path | None = None
+) -> Robot:
     """A built-in robot by name (see ``list_robots()``) or a robot from a URDF file path.
 
     For a URDF path, ``floating_base`` (default False) and an optional ``srdf`` may be given. The robot is
@@ -126,7 +171,9 @@ def load_robot(name_or_path: str | Path, *, floating_base: bool | None = None, s
     key = str(name_or_path)
     if key in BUILTINS:
         if floating_base is not None or srdf is not None:
-            raise InvalidInputError(f"robot {key!r} is built in; floating_base and srdf apply to URDF paths only")
+            raise InvalidInputError(
+                f"robot {key!r} is built in; floating_base and srdf apply to URDF paths only"
+            )
         return _load_builtin(key)
     path = Path(key).expanduser()
     if path.suffix.lower() != ".urdf" and not path.exists():
@@ -154,7 +201,9 @@ def _load_urdf(path: str, floating_base: bool, srdf: str | None) -> Robot:
     kind = "humanoid" if floating_base else "arm"
     spec = RobotSpec(urdf.stem, kind, path, srdf, f"URDF {path}", floating_base, 90 if floating_base else 30)
     share = [str(example_robot_data_share())] if _has_erd() else []
-    return build_robot(spec, urdf, Path(srdf) if srdf else None, [str(urdf.parent), str(urdf.parent.parent), *share])
+    return build_robot(
+        spec, urdf, Path(srdf) if srdf else None, [str(urdf.parent), str(urdf.parent.parent), *share]
+    )
 
 
 def _has_erd() -> bool:
@@ -177,11 +226,16 @@ def parse_models(spec: RobotSpec, urdf: Path, package_dirs: list[str]) -> tuple[
             if spec.floating_base
             else pin.buildModelFromUrdf(str(urdf))
         )
-        collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+        collision = pin.buildGeomFromUrdf(
+            model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs
+        )
     except (RuntimeError, ValueError, OSError) as error:
         raise RobotLoadError(f"URDF file {urdf} could not be loaded: {error}") from None
-    unsupported = [model.names[j] for j in range(2 if spec.floating_base else 1, model.njoints)
-                   if model.joints[j].nq != 1 or model.joints[j].nv != 1]
+    unsupported = [
+        model.names[j]
+        for j in range(2 if spec.floating_base else 1, model.njoints)
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1
+    ]
     if unsupported:
         raise RobotLoadError(
             f"URDF file {urdf}: joints {unsupported} are not 1-DOF revolute or prismatic joints with limits "
@@ -241,19 +295,28 @@ def build_robot(spec: RobotSpec, urdf: Path, srdf: Path | None, package_dirs: li
     neutral[:] = np.clip(neutral, model.lowerPositionLimit, model.upperPositionLimit)
     references["neutral"] = neutral
     if spec.floating_base:
-        references["standing"] = references.get(spec.standing, neutral).copy() if spec.standing else neutral.copy()
+        references["standing"] = (
+            references.get(spec.standing, neutral).copy() if spec.standing else neutral.copy()
+        )
         base = pin.neutral(model)[:7]
         for q in references.values():
             q[:7] = base
         base[2] = standing_base_height(model, collision, references["standing"])
         for q in references.values():
             q[:7] = base
+
     def randoms() -> list[np.ndarray]:
         return random_configurations(model, neutral, RANDOM_FILTER_SAMPLES, RANDOM_FILTER_SEED)
 
     report = filter_pairs(model, collision, str(srdf) if srdf else None, list(references.values()), randoms)
     robot_info = RobotInfo(
-        spec.name, spec.kind, spec.description, str(urdf), str(srdf) if srdf else None, report, spec.skin_count,
+        spec.name,
+        spec.kind,
+        spec.description,
+        str(urdf),
+        str(srdf) if srdf else None,
+        report,
+        spec.skin_count,
         spec.feet,
     )
     return Robot(model, collision, references, robot_info, spec.velocity_limit, spec.acceleration_limit)

@@ -32,7 +32,9 @@ def polyhedron_samples(vertices: np.ndarray, count: int, rng: np.random.Generato
     """Area-weighted uniform samples on the facets of the convex hull of ``vertices``."""
     hull = ConvexHull(vertices)
     triangles = vertices[hull.simplices]
-    areas = 0.5 * np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1)
+    areas = 0.5 * np.linalg.norm(
+        np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1
+    )
     chosen = rng.choice(len(triangles), size=count, p=areas / areas.sum())
     u, v = rng.random((2, count))
     flip = u + v > 1
@@ -51,7 +53,9 @@ def round_samples(geometry: coal.CollisionGeometry, count: int, rng: np.random.G
     on_side = rng.random(count) < side / (side + ends)
     angle = rng.uniform(0, 2 * np.pi, count)
     normals = np.stack([np.cos(angle), np.sin(angle), np.zeros(count)], axis=1)
-    points = radius * normals + np.stack([np.zeros(count), np.zeros(count), rng.uniform(-half, half, count)], 1)
+    points = radius * normals + np.stack(
+        [np.zeros(count), np.zeros(count), rng.uniform(-half, half, count)], 1
+    )
     cap = ~on_side
     sign = np.where(rng.random(count) < 0.5, -1.0, 1.0)
     if isinstance(geometry, coal.Cylinder):

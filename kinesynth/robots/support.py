@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
@@ -13,6 +14,7 @@ from kinesynth.robots.collision import shape_points
 
 #: Vertices within this height of a supporting link's lowest point count as its contact points (m).
 CONTACT_BAND = 0.005
+RIM_POINTS = 32
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,20 @@ class SupportPolygon:
         return bool(np.all(self.slack(xy) >= -tolerance))
 
 
+def lowest_points(geometry: coal.CollisionGeometry, placement: pin.SE3) -> np.ndarray:
+    """World points of a shape that include its lowest ones (exactly for polyhedra and round shapes)."""
+    if isinstance(geometry, coal.Sphere | coal.Capsule):
+        half = 0.0 if isinstance(geometry, coal.Sphere) else geometry.halfLength
+        ends = np.array([placement.act(np.array([0.0, 0.0, s * half])) for s in (-1.0, 1.0)])
+        return ends - [0.0, 0.0, geometry.radius]
+    if isinstance(geometry, coal.Cylinder):
+        angle = np.linspace(0, 2 * np.pi, RIM_POINTS, endpoint=False)
+        rim = geometry.radius * np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=1)
+        local = np.vstack([rim + np.array([0.0, 0.0, s * geometry.halfLength]) for s in (-1.0, 1.0)])
+        return local @ placement.rotation.T + placement.translation
+    return shape_points(geometry) @ placement.rotation.T + placement.translation
+
+
 def contact_points(
     model: pin.Model, geometry_model: pin.GeometryModel, data: pin.Data, frame_id: int
 ) -> np.ndarray:
@@ -44,10 +60,11 @@ def contact_points(
     for obj in geometry_model.geometryObjects:
         if obj.parentJoint != joint:
             continue
-        placement = data.oMi[joint] * obj.placement
-        points.append(shape_points(obj.geometry) @ placement.rotation.T + placement.translation)
+        points.append(lowest_points(obj.geometry, data.oMi[joint] * obj.placement))
     if not points:
-        raise InvalidInputError(f"frame {model.frames[frame_id].name!r} carries no collision shape to stand on")
+        raise InvalidInputError(
+            f"frame {model.frames[frame_id].name!r} carries no collision shape to stand on"
+        )
     cloud = np.vstack(points)
     return cloud[cloud[:, 2] <= cloud[:, 2].min() + CONTACT_BAND]
 

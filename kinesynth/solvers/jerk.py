@@ -74,13 +74,16 @@ class SmoothedSamples:
     deviation: float  # max |q_w(t) - q(t - w/2)| over samples and joints
 
 
-def finite_difference_jerk(times: FloatArray, positions: FloatArray) -> FloatArray:
-    """Jerk (T, n) by three nested ``np.gradient``: the derivative of ``Trajectory.accelerations()``."""
-    if times.size < 2:
+def finite_difference_jerk(spacing: float | FloatArray, positions: FloatArray) -> FloatArray:
+    """Jerk (T, n) by three nested ``np.gradient``: the derivative of ``Trajectory.accelerations()``.
+
+    ``spacing``: the sample times (T,), or the period of uniform samples.
+    """
+    if positions.shape[0] < 3:
         return np.zeros_like(positions)
-    velocities = np.gradient(positions, times, axis=0)
-    accelerations = np.gradient(velocities, times, axis=0)
-    return np.gradient(accelerations, times, axis=0)
+    velocities = np.gradient(positions, spacing, axis=0)
+    accelerations = np.gradient(velocities, spacing, axis=0)
+    return np.gradient(accelerations, spacing, axis=0)
 
 
 def acceleration_spread(accelerations: FloatArray) -> FloatArray:
@@ -100,7 +103,8 @@ def box_window(spread: FloatArray, max_jerk: FloatArray, period: float) -> int:
 def box_smooth(motion: TimedMotion, period: float, periods: int) -> SmoothedSamples:
     """Moving average of ``motion`` over ``periods`` output periods, sampled every ``period``.
 
-    ``motion.duration`` must be a whole number of periods (the timing module rounds it up).
+    ``motion`` must start and end at rest (the timing module's motions do) and last a whole number of
+    periods (the timing module rounds its duration up).
     """
     duration = motion.duration
     steps = round(duration / period)
@@ -118,7 +122,7 @@ def box_smooth(motion: TimedMotion, period: float, periods: int) -> SmoothedSamp
     n = q_nodes.shape[1]
     integrals = half[:, None] * np.einsum("k,ikn->in", _GAUSS_WEIGHTS, q_nodes.reshape(lo.size, 4, n))
     antiderivative = np.vstack([np.zeros((1, n)), np.cumsum(integrals, axis=0)])
-    at_edges = antiderivative[np.searchsorted(points, edges)]
+    at_edges = antiderivative[np.minimum(np.searchsorted(points, edges), points.size - 1)]
     at_edges[-1] = antiderivative[-1]
 
     q_ends, _, _ = motion.joints(np.array([0.0, duration]))

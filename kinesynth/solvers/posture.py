@@ -26,7 +26,9 @@ from kinesynth.robots.support import SupportPolygon, support_polygon
 from kinesynth.solvers.qp import QP, SOLVED, OSQPWorkspace, QPSolution, elastic, elastic_pattern, solve_cvxpy
 
 #: Pairs closer than ``margin + ACTIVATION`` get a linearised row (m).
-ACTIVATION = 0.04
+ACTIVATION = 0.02
+#: Linearised rows ask for this much more than the margin, room for the curvature of the distance (m).
+LINEARISATION_BUFFER = 5e-4
 #: Accepted shortfall of a true distance below the margin after the SQP (m).
 DISTANCE_TOLERANCE = 1e-4
 #: Fixed frames must stay within these (m, rad).
@@ -43,6 +45,8 @@ MIN_STEP = 1e-3
 STEP_TOLERANCE = 1e-4
 #: A feasible step must lower the objective by this much (½ rad²) to be accepted.
 OBJECTIVE_TOLERANCE = 1e-10
+#: A feasible iterate is final when its step would gain less than this fraction of the objective.
+SETTLED = 1e-2
 #: Limits are imposed this far inside, so that the solver's tolerance never crosses them.
 LIMIT_INSET = 1e-7
 BASE_WEIGHT = 1e-4
@@ -50,6 +54,7 @@ COLLISION_SLOTS = 16
 #: Price of one metre of constraint violation in the elastic (l1) QP used when the linearised QP is
 #: infeasible (a trust region too small for the push asked, or constraints that conflict).
 ELASTIC_PENALTY = 1e2
+ELASTIC_CURVATURE = 1e3
 
 STATUS_SOLVED = "solved"
 STATUS_INFEASIBLE = "infeasible"
@@ -260,7 +265,10 @@ def collision_rows(
     reach = np.abs(rows).sum(axis=1) * radius
     return (
         rows,
-        np.minimum(request.pair_margins[near] - distances.distance[near], np.minimum(MAX_PUSH, reach)),
+        np.minimum(
+            request.pair_margins[near] + LINEARISATION_BUFFER - distances.distance[near],
+            np.minimum(MAX_PUSH, reach),
+        ),
         names,
     )
 
@@ -308,11 +316,14 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
     # Restoration (an infeasible iterate): the smallest step that satisfies the linearised rows, so that
     # the linearisation stays accurate; optimisation (a feasible iterate): the step towards the target.
     pull = 0.0 if evaluation.violations else 1.0
-    gradient = np.concatenate([np.zeros(n_base), pull * request.weights * (q - actuated(request, request.target))])
+    gradient = np.concatenate(
+        [np.zeros(n_base), pull * request.weights * (q - actuated(request, request.target))]
+    )
     limit_rows = np.zeros((robot.nq, len(columns)))
     limit_rows[:, n_base:] = np.eye(robot.nq)
-    lower = np.maximum(robot.lower + LIMIT_INSET - q, -radius)
-    upper = np.minimum(robot.upper - LIMIT_INSET - q, radius)
+    # A joint already at a limit may stay there (the inset only keeps the solver off the limit).
+    lower = np.maximum(np.minimum(robot.lower + LIMIT_INSET - q, np.maximum(robot.lower - q, 0.0)), -radius)
+    upper = np.minimum(np.maximum(robot.upper - LIMIT_INSET - q, np.minimum(robot.upper - q, 0.0)), radius)
     upper = np.maximum(upper, lower)
     c_rows, c_lower, c_names = collision_rows(request, evaluation, columns, radius)
     slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(len(c_rows), 1)))))
@@ -374,31 +385,37 @@ def run_qp(request: Request, qp: QP, key: tuple) -> QPSolution:
 
 
 def solve_step(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> tuple[QPSolution, QP]:
-    """Solve the linearised QP; when it is infeasible, its l1 elastic relaxation (step + slacks).
+    """One SQP step: the linearised QP from a feasible iterate, its l1 elastic relaxation otherwise.
 
-    The elastic step reduces the violation as far as the hard rows allow; its ``conflicts`` name the
-    relaxed rows it could not satisfy and the hard rows of the original infeasibility certificate.
+    From an infeasible iterate (or when the exact QP fails) the elastic QP reduces the violation as far
+    as the hard rows allow; the step's ``conflicts`` then name the relaxed rows it could not satisfy and
+    the hard rows (joint limits, fixed frames) that hold it back.
     """
     qp, key = build_qp(request, evaluation, radius)
-    solution = run_qp(request, qp, (*key, "exact"))
-    if solution.status == SOLVED:
-        return solution, qp
+    if not evaluation.violations:
+        solution = run_qp(request, qp, (*key, "exact"))
+        if solution.status == SOLVED:
+            return solution, qp
     soft = soft_rows(request, key, qp.shape[0])
-    relaxed_qp = elastic(qp, soft, ELASTIC_PENALTY)
+    relaxed_qp = elastic(qp, soft, ELASTIC_PENALTY, ELASTIC_CURVATURE)
     relaxed = run_qp(request, relaxed_qp, (*key, "elastic"))
     if relaxed.status != SOLVED and request.backend == "osqp":
         relaxed = solve_cvxpy(relaxed_qp)  # the interior-point reference is slower but never stalls
-    if relaxed.status != SOLVED:
-        return solution, qp
+    if relaxed.status != SOLVED:  # the hard rows alone conflict: name them from the exact QP's certificate
+        exact = run_qp(request, qp, (*key, "exact"))
+        return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, exact.conflicts), qp
     n = qp.shape[1]
+    step_solution = QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations)
     stretched = [
         qp.row_names[row]
         for row, value in zip(np.flatnonzero(soft), relaxed.x[n:], strict=True)
-        if value > 1e-7
+        if value > 1e-6
     ]
-    hard = [c for c in solution.conflicts if not c.startswith(("collision", "balance"))]
-    conflicts = tuple(dict.fromkeys(stretched + hard))
-    return QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations, conflicts), qp
+    holding = [
+        name for name in active_rows(qp, step_solution) if not name.startswith(("collision", "balance"))
+    ]
+    step_solution.conflicts = tuple(dict.fromkeys(stretched + holding)) if stretched else ()
+    return step_solution, qp
 
 
 def active_rows(qp: QP, solution: QPSolution) -> tuple[str, ...]:
@@ -463,21 +480,25 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
         return result_from(request, evaluation, STATUS_SOLVED, 0, (), requested)
     radius, active = MAX_STEP, ()
     solution = QPSolution(np.zeros(0), np.zeros(0), SOLVED, 0)
+    rejected_last = False
     for iteration in range(1, request.max_iterations + 1):
         solution, qp = solve_step(request, evaluation, radius)
         if solution.status != SOLVED:
             return infeasible(request, evaluation, solution, iteration, requested)
         feasible = not evaluation.violations
-        if feasible and np.abs(solution.x).max(initial=0.0) < STEP_TOLERANCE:
+        length = np.abs(solution.x).max(initial=0.0)
+        if feasible and (length < STEP_TOLERANCE or settled(request, evaluation, solution)):
             return result_from(
                 request, evaluation, STATUS_SOLVED, iteration, active_rows(qp, solution), requested
             )
         candidate = evaluate(request, step(request, evaluation.configuration, solution.x))
         if accept(request, evaluation, candidate):
             evaluation, active = candidate, active_rows(qp, solution)
-            radius = min(2 * radius, MAX_STEP)
+            if length >= 0.99 * radius and not rejected_last:  # binding twice in a row: grow
+                radius = min(2 * radius, MAX_STEP)
+            rejected_last = False
             continue
-        radius *= 0.5
+        radius, rejected_last = 0.5 * radius, True
         if radius < MIN_STEP:
             if feasible:
                 return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
@@ -487,6 +508,15 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
             request, evaluation, STATUS_MAX_ITERATIONS, request.max_iterations, active, requested
         )
     return infeasible(request, evaluation, solution, request.max_iterations, requested)
+
+
+def settled(request: Request, evaluation: Evaluation, solution: QPSolution) -> bool:
+    """True when the step would lower the objective by less than a relative ``SETTLED`` of it."""
+    current = objective(request, evaluation.configuration)
+    q = actuated(request, evaluation.configuration) + solution.x[len(solution.x) - request.robot.nq :]
+    gap = q - actuated(request, request.target)
+    predicted = current - float(0.5 * np.sum(request.weights * gap * gap))
+    return predicted < SETTLED * current + 1e-12
 
 
 def violation(request: Request, evaluation: Evaluation) -> float:

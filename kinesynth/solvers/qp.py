@@ -17,11 +17,11 @@ from kinesynth.errors import InvalidInputError
 
 #: OSQP settings tight enough for verified limits (OSQP's defaults stop at 1e-3).
 OSQP_SETTINGS = {
-    "eps_abs": 1e-8,
-    "eps_rel": 1e-8,
+    "eps_abs": 1e-7,
+    "eps_rel": 1e-7,
     "eps_prim_inf": 1e-4,
     "eps_dual_inf": 1e-4,
-    "max_iter": 4000,
+    "max_iter": 10000,
     "polishing": True,
     "polish_refine_iter": 5,
     "verbose": False,
@@ -113,7 +113,7 @@ class OSQPWorkspace:
             Px, Ax = self._values(qp.P, qp.A)
             self._solver.update(q=qp.q, l=qp.lower, u=qp.upper, Px=Px, Ax=Ax)
         assert self._solver is not None
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)
         self.solves += 1
         status_value = result.info.status_val
         if status_value in (1, 2):
@@ -126,8 +126,9 @@ class OSQPWorkspace:
         return QPSolution(np.full(qp.shape[1], np.nan), np.zeros(qp.shape[0]), FAILED, result.info.iter)
 
 
-def elastic(qp: QP, soft: np.ndarray, penalty: float) -> QP:
-    """The ℓ1 elastic relaxation of ``qp``: each ``soft`` row gets a slack s ≥ 0 priced ``penalty``·s.
+def elastic(qp: QP, soft: np.ndarray, penalty: float, curvature: float) -> QP:
+    """The elastic relaxation of ``qp``: each ``soft`` row gets a slack s ≥ 0 priced
+    ``penalty``·s + ½``curvature``·s² (the quadratic part keeps ADMM well conditioned).
 
     Variables become [x, s]; a soft row l ≤ a·x becomes l ≤ a·x + s and a·x ≤ u becomes a·x − s ≤ u
     (a soft row must be one-sided). The relaxation is always feasible when the hard rows are.
@@ -138,7 +139,7 @@ def elastic(qp: QP, soft: np.ndarray, penalty: float) -> QP:
     coupling = np.zeros((qp.shape[0], k))
     coupling[soft_rows, np.arange(k)] = sign
     A = np.block([[qp.A, coupling], [np.zeros((k, n)), np.eye(k)]])
-    P = np.block([[qp.P, np.zeros((n, k))], [np.zeros((k, n)), 1e-6 * np.eye(k)]])
+    P = np.block([[qp.P, np.zeros((n, k))], [np.zeros((k, n)), curvature * np.eye(k)]])
     names = qp.row_names + [f"slack:{qp.row_names[i]}" for i in soft_rows]
     return QP(
         P,
@@ -170,7 +171,7 @@ def solve_cvxpy(qp: QP) -> QPSolution:
     upper_rows = np.flatnonzero(np.isfinite(qp.upper))
     constraints = [qp.A[lower_rows] @ x >= qp.lower[lower_rows], qp.A[upper_rows] @ x <= qp.upper[upper_rows]]
     problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(x, cp.psd_wrap(P)) + qp.q @ x), constraints)
-    problem.solve(solver=cp.CLARABEL)
+    problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_ktratio=1e-9)
     if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         y = np.zeros(qp.shape[0])
         y[lower_rows] -= constraints[0].dual_value

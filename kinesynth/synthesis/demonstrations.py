@@ -27,13 +27,13 @@ The polar frame of the right shoulder (Figure 10) and its mapping to this arm
       0.44 m below to 0.07 m above this model's shoulder (1.20 m above the floor).
     * range is the distance from the body. The thesis' ranges (0-17 in = 0-0.43 m) were measured on
       the real ISAC, whose arm is longer than this model's (0.30 + 0.28 + 0.10 = 0.68 m to the grasp
-      point). Taken as a horizontal distance from the shoulder axis, range 17 in at elevation 40 in is
-      0.47 m away and range 12 in at 30 in is 0.54 m away, near full stretch, where IK is singular and
-      a demonstrator's arm is straight. :class:`Workspace` therefore maps it affinely:
-      rho = ``range_offset`` + ``range_scale`` * range = 0.22 m + 0.55 * range, so range 0 is a point
-      0.22 m out from the shoulder axis (the hand clear of the torso) and every Appendix A / B target
-      is at most 0.57 m from the shoulder (84 % of the reach). This mapping is the only change made to
-      the thesis' numbers; the adverbs themselves stay the thesis' values in SI.
+      point). Taken as a horizontal distance from the shoulder axis, range 12 in at elevation 30 in
+      would be 0.54 m away horizontally and 0.70 m from the shoulder, out of reach, and range 0 would
+      put the hand inside the shoulder's vertical line. :class:`Workspace` therefore maps it
+      affinely: rho = ``range_offset`` + ``range_scale`` * range = 0.25 m + 0.5 * range, so range 0
+      is a point 0.25 m out from the shoulder axis and every Appendix A / B target is at most 0.60 m
+      from the shoulder (88 % of the reach). This mapping is the only change made to the thesis'
+      numbers; the adverbs themselves stay the thesis' values, in SI.
 
     Appendix B's return row 3 reads (70, 40, 114); Table 4 pairs generated motion 3 with example 6,
     which is (17, 40, 114): the 70 is a transposition of 17, and :data:`APPENDIX_B` holds 17
@@ -42,11 +42,15 @@ The polar frame of the right shoulder (Figure 10) and its mapping to this arm
 How a demonstration is made
     Each verb is a plan of hand waypoints with nominal segment durations (holds, moves, pumps,
     curls); each move follows a minimum-jerk profile between its waypoints. The hand path is turned
-    into joint angles by inverse kinematics with PlaCo's ``KinematicsSolver`` on the isac_arm URDF: a
-    hard position task on ``right_hand``, a soft joints task toward the ``rest`` posture (it resolves
-    the arm's three redundant degrees of freedom the same way at every sample, so the joint path is
-    a function of the hand path, not of the solver's history) and the URDF joint limits. Each sample
-    is warm-started from the previous one.
+    into joint angles by inverse kinematics with PlaCo's ``KinematicsSolver`` on the isac_arm URDF
+    (chosen over a hand-written damped least squares: PlaCo handles the fixed base with
+    ``mask_fbase`` and the joint limits as QP constraints). Tasks, all soft with very different
+    weights: the hand position (weight 1e4, met to well below a millimetre), the elbow position
+    (weight 1, see :func:`elbow_targets`: where a person lets the elbow hang for that hand position,
+    which keeps the forearm off the torso) and one joints task per joint toward the ``rest``
+    posture (weights 1e-3 at the shoulder to 1e-1 at the wrist: the teacher moves the arm by the
+    hand and the wrist stays as it was). The joint path is thus a function of the hand path, not of
+    the solver's history; each sample is warm-started from the previous one.
 
     Human-like variability (:class:`Variability`), all drawn from one seeded generator per example:
     total duration and each segment's duration scaled by factors uniform in [0.8, 1.2]; the target
@@ -171,8 +175,8 @@ def _check_verb(verb: str) -> str:
 class Workspace:
     """How the thesis' polar coordinates become hand targets on isac_arm (see the module notes)."""
 
-    range_offset: float = 0.22  #: m, horizontal distance from the shoulder axis at range 0
-    range_scale: float = 0.55  #: metres of rho per metre of thesis range
+    range_offset: float = 0.25  #: m, horizontal distance from the shoulder axis at range 0
+    range_scale: float = 0.5  #: metres of rho per metre of thesis range
     handshake_range: float = 10 * INCH  #: thesis range of the handshake point (m)
     handshake_elevation: float = 40 * INCH  #: thesis elevation of the handshake point (m)
     pump_amplitude: float = 0.06  #: m, downward excursion of each handshake pump
@@ -401,9 +405,9 @@ class Demonstrator:
             phase = rng.uniform(0.0, 2 * math.pi, n)
             amplitude = var.tremor * rng.uniform(0.5, 1.0, n)
             q = q + amplitude * np.sin(2 * math.pi * freq * times[:, None] + phase)
-        q = np.clip(q, self.robot.lower, self.robot.upper)
         if var.quantum > 0:
             q = np.round(q / var.quantum) * var.quantum
+        q = np.clip(q, self.robot.lower, self.robot.upper)
         return Trajectory(times, q, self.robot.joint_names)
 
 
@@ -431,7 +435,7 @@ def _hand_path(segments: Sequence[Segment], bounds: FloatArray, bumps: FloatArra
 ELBOW_FRAME = "right_forearm"  # its origin is the elbow
 ELBOW_WEIGHT = 1.0
 HAND_WEIGHT = 1e4  # the hand task dominates: it is met to well below a millimetre
-ELBOW_DROP = (0.3, -1.0, -0.5)  # direction (x, y, z) the elbow drops toward: down and out (-y)
+ELBOW_DROP = (-0.2, -2.0, -1.0)  # direction (x, y, z) the elbow drops toward: out (-y), down, a little back
 UPPER_ARM, FOREARM_AND_HAND = 0.30, 0.38
 
 

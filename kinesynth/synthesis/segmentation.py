@@ -34,11 +34,12 @@ from kinesynth.trajectory import FloatArray
 
 __all__ = [
     "ChainKinematics",
-    "Selection",
     "SegmentationSettings",
+    "Selection",
     "align",
     "find_keytimes",
     "keytime_grid",
+    "segment",
     "select_examples",
 ]
 
@@ -46,18 +47,49 @@ __all__ = [
 # ----------------------------------------------------------------------------------------------------
 # Batched forward kinematics
 # ----------------------------------------------------------------------------------------------------
+#: samples per batch of forward kinematics: the temporaries stay in cache (larger batches are slower)
+CHUNK = 1000
+
+
 def _skew(w: FloatArray) -> FloatArray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 def _rmul(a: FloatArray, m: FloatArray) -> FloatArray:
-    """``a @ m`` for a (3, 3) or (T, 3, 3) ``a`` and a constant (3, 3) ``m``, as one BLAS product."""
-    return a @ m if a.ndim == 2 else (a.reshape(-1, 3) @ m).reshape(a.shape)
+    """``a @ m`` for a rotation ``a`` stored (3, 3) or sample-last (3, 3, T), and a constant (3, 3) ``m``."""
+    return a @ m if a.ndim == 2 else np.matmul(m.T, a)
 
 
 def _apply(a: FloatArray, v: FloatArray) -> FloatArray:
-    """``a @ v`` for a (3, 3) or (T, 3, 3) ``a`` and a constant (3,) ``v``: (3,) or (T, 3)."""
-    return a @ v if a.ndim == 2 else (a.reshape(-1, 3) @ v).reshape(a.shape[:-1])
+    """``a @ v`` for ``a`` (3, 3) or (3, 3, T) and a constant (3,) ``v``: (3,) or (3, T)."""
+    if a.ndim == 2:
+        return a @ v
+    return a[:, 0] * v[0] + a[:, 1] * v[1] + a[:, 2] * v[2]
+
+
+def _rotate(r: FloatArray, axis: FloatArray, angle: FloatArray) -> FloatArray:
+    """``r @ R(axis, angle)`` (3, 3, T) for a rotation ``r`` (3, 3) or (3, 3, T) and angles (T,)."""
+    if r.ndim == 2:
+        r = r[:, :, None]
+    aligned = np.flatnonzero(np.abs(axis) > 1e-12)
+    if aligned.size == 1:  # about +-x, +-y or +-z: columns b, c (cyclic after a) turn by +-angle
+        a = int(aligned[0])
+        b, c = (a + 1) % 3, (a + 2) % 3
+        cos, sin = np.cos(angle), np.sign(axis[a]) * np.sin(angle)
+        out = np.empty(r.shape[:2] + (len(angle),))
+        out[:, a] = r[:, a]
+        out[:, b] = r[:, b] * cos + r[:, c] * sin
+        out[:, c] = r[:, c] * cos - r[:, b] * sin
+        return out
+    k = _skew(axis)
+    rk = np.matmul(k.T, r)
+    rkk = np.matmul(k.T, rk)
+    return r + rk * np.sin(angle) + rkk * (1.0 - np.cos(angle))
+
+
+def _column(p: FloatArray) -> FloatArray:
+    """A position (3,) as (3, 1) so it broadcasts against (3, T); (3, T) unchanged."""
+    return p[:, None] if p.ndim == 1 else p
 
 
 class ChainKinematics:
@@ -140,46 +172,43 @@ class ChainKinematics:
         return out
 
     def _batched(self, q: FloatArray) -> FloatArray:
-        """All samples at once. A rotation is (3, 3) while it does not depend on the postures and
-        (T, 3, 3) after; every product is a (3T, 3) x (3, 3) matrix product (BLAS), since a revolute
-        joint's rotation is ``I + sin(q) K + (1 - cos(q)) K^2`` (Rodrigues) with a constant ``K``."""
-        count = len(q)
+        """All samples at once, samples on the last axis so every NumPy loop runs over them.
+
+        A rotation is (3, 3) while it does not depend on the postures and (3, 3, T) after (column
+        ``k`` is ``r[:, k]``). A revolute joint about a coordinate axis mixes two columns of its
+        parent's rotation (cos / sin); any other axis uses Rodrigues, ``I + sin(q) K + (1 - cos(q)) K^2``.
+        """
+        columns = np.ascontiguousarray(q.T)  # one contiguous row of angles per joint
         rotations: dict[int, FloatArray] = {0: np.eye(3)}
         translations: dict[int, FloatArray] = {0: np.zeros(3)}
         for j, parent, rotation, translation, axis, kind in self._joints:
             r_parent, p_parent = rotations[parent], translations[parent]
-            p = p_parent + _apply(r_parent, translation)
-            r = _rmul(r_parent, rotation)
+            if r_parent.ndim == 2:
+                p = p_parent + r_parent @ translation
+            else:
+                p = _column(p_parent) + _apply(r_parent, translation)
+            r = r_parent if np.array_equal(rotation, np.eye(3)) else _rmul(r_parent, rotation)
             if kind == "revolute":
-                angle = q[:, self._columns[j]]
-                k = _skew(axis)
-                if r.ndim == 2:  # constant parent: r K and r K^2 are (3, 3)
-                    rk, rkk = r @ k, r @ k @ k
-                    r = (
-                        r
-                        + np.sin(angle)[:, None, None] * rk
-                        + (1.0 - np.cos(angle))[:, None, None] * rkk
-                    )
-                else:  # in place, to keep the temporaries few
-                    rk = _rmul(r, k)
-                    rkk = _rmul(rk, k)
-                    rk *= np.sin(angle)[:, None, None]
-                    rkk *= (1.0 - np.cos(angle))[:, None, None]
-                    rk += rkk
-                    rk += r
-                    r = rk
+                r = _rotate(r, axis, columns[self._columns[j]])
             elif kind == "prismatic":
-                p = p + _apply(r, axis) * q[:, self._columns[j], None]
+                p = _column(p) + _apply(r if r.ndim == 3 else r[:, :, None], axis) * columns[self._columns[j]]
             rotations[j], translations[j] = r, p
+        count = len(q)
         out = np.empty((count, len(self.frames), 3))
         for f, (parent, offset) in enumerate(zip(self._frame_parent, self._frame_offset, strict=True)):
-            out[:, f] = translations[parent] + _apply(rotations[parent], offset)
+            r = rotations[parent]
+            position = _column(translations[parent]) + (_apply(r, offset) if r.ndim == 3 else _column(r @ offset))
+            out[:, f] = np.broadcast_to(position, (3, count)).T
         return out
 
     def positions(self, q: FloatArray) -> FloatArray:
         """World positions (T, F, 3) of the chain frames for postures ``q`` (T, n)."""
         q = np.asarray(q, dtype=float)
-        return self._batched(q) if self._exact else self._loop(q)
+        if not self._exact:
+            return self._loop(q)
+        if len(q) <= CHUNK:
+            return self._batched(q)
+        return np.concatenate([self._batched(q[i : i + CHUNK]) for i in range(0, len(q), CHUNK)])
 
     def centroid(self, q: FloatArray) -> FloatArray:
         """Kinematic centroid (T, 3): the mean of the chain frames' positions."""
@@ -228,6 +257,52 @@ def find_keytimes(distance: FloatArray, times: FloatArray, settings: Segmentatio
     peaks, _ = find_peaks(distance, distance=separation, prominence=prominence)
     keep = (times[peaks] - times[0] >= settings.min_separation) & (times[-1] - times[peaks] >= settings.min_separation)
     return np.concatenate([[0], peaks[keep], [last]]).astype(int)
+
+
+#: the centroid is first computed at most this often (s); maxima are then refined at full rate
+COARSE_STEP = 0.005
+
+
+def segment(
+    kinematics: ChainKinematics, examples: Sequence[tuple[FloatArray, FloatArray]], settings: SegmentationSettings
+) -> list[np.ndarray]:
+    """Keytime sample indices of each example (times (T,), positions (T, n)), all examples at once.
+
+    The centroid distance is computed at about ``1 / COARSE_STEP`` Hz (every sample of recordings
+    at up to 200 Hz), its maxima found by :func:`find_keytimes`, then each maximum is moved to the
+    largest full-rate sample within one coarse step of it. Two batched forward-kinematics passes
+    serve every example.
+    """
+    picks, strides = [], []
+    for times, _ in examples:
+        step = float(np.median(np.diff(times)))
+        stride = max(1, int(COARSE_STEP / step)) if step > 0 else 1
+        idx = np.arange(0, len(times), stride)
+        if idx[-1] != len(times) - 1:
+            idx = np.append(idx, len(times) - 1)
+        picks.append(idx)
+        strides.append(stride)
+    bounds = np.cumsum([0] + [len(i) for i in picks])
+    centroids = kinematics.centroid(np.concatenate([q[i] for (_, q), i in zip(examples, picks, strict=True)]))
+    coarse, origins = [], []
+    for e, ((times, _), idx) in enumerate(zip(examples, picks, strict=True)):
+        c = centroids[bounds[e] : bounds[e + 1]]
+        origins.append(c[0])
+        found = find_keytimes(np.linalg.norm(c - c[0], axis=1), times[idx], settings)
+        coarse.append(idx[found])
+    windows = []  # (example, keytime slot, candidate sample indices) for strided examples
+    for e, ((times, _), keys, stride) in enumerate(zip(examples, coarse, strides, strict=True)):
+        if stride > 1:
+            for k in range(1, len(keys) - 1):
+                windows.append((e, k, np.arange(max(keys[k] - stride + 1, 1), min(keys[k] + stride, len(times) - 1))))
+    if windows:
+        fine = kinematics.centroid(np.concatenate([examples[e][1][w] for e, _, w in windows]))
+        start = 0
+        for e, k, w in windows:
+            distance = np.linalg.norm(fine[start : start + len(w)] - origins[e], axis=1)
+            coarse[e][k] = w[int(np.argmax(distance))]
+            start += len(w)
+    return coarse
 
 
 def keytime_grid(num_keytimes: int, num_points: int) -> np.ndarray:

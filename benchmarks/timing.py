@@ -1,0 +1,142 @@
+"""Benchmark: ``time_parameterize`` against raw TOPP-RA on the same path and grid, in the same run.
+
+For 6 joints (ur5) and 32 joints (talos), a seeded random path through 6 waypoints within the joint
+limits, and TOPP-RA grids of 100, 500 and 1000 points. Both sides start from the waypoints and end
+with positions sampled at 100 Hz:
+
+- ours: ``ks.time_parameterize(robot, waypoints, grid_points=N)``: path, grid, TOPP-RA (velocity and
+  acceleration limits), parametrisation, verification against the limits (and the uniform slowdown
+  that removes any excess between grid points), sampling, the ``Trajectory``;
+- raw TOPP-RA: the same ``JointPath`` and the same grid (``make_grid(path, N)``), toppra's
+  ``JointVelocityConstraint`` and ``JointAccelerationConstraint``, ``TOPPRA(..., solver_wrapper="seidel",
+  parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)``, then the output trajectory
+  evaluated at the 100 Hz sample times. No verification.
+
+The table gives the median time over repeats (the two sides alternate), the ratio ours / raw with the
+target (at most 1.2), and the motion durations; ``raw excess`` is the largest velocity or acceleration
+ratio of raw TOPP-RA's output at our check points (1 = at the limit), the excess ours removes.
+
+    python benchmarks/timing.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import statistics
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint as tc
+
+import kinesynth as ks
+from kinesynth.solvers.timing import JointPath, make_grid
+
+ROBOTS = {"ur5": 6, "talos": 32}
+GRID_SIZES = (100, 500, 1000)
+WAYPOINTS = 6
+RATE_HZ = 100.0
+SEED = 0
+TARGET_RATIO = 1.2
+
+
+def waypoints(robot: ks.Robot) -> np.ndarray:
+    rng = np.random.default_rng(SEED)
+    lower = np.maximum(robot.lower, -3.0)
+    upper = np.minimum(robot.upper, 3.0)
+    return rng.uniform(lower, upper, size=(WAYPOINTS, robot.nq))
+
+
+def raw_toppra(robot: ks.Robot, points: np.ndarray, grid_points: int) -> tuple[np.ndarray, object]:
+    """Raw TOPP-RA on our path and grid; positions at the output sample times, and the trajectory."""
+    path = JointPath(points)
+    grid = make_grid(path, grid_points)
+    velocity = np.column_stack([-robot.velocity_limit, robot.velocity_limit])
+    acceleration = np.column_stack([-robot.acceleration_limit, robot.acceleration_limit])
+    constraints = [tc.JointVelocityConstraint(velocity), tc.JointAccelerationConstraint(acceleration)]
+    instance = toppra.algorithm.TOPPRA(
+        constraints, path, gridpoints=grid, solver_wrapper="seidel", parametrizer="ParametrizeConstAccel"
+    )
+    trajectory = instance.compute_trajectory(0.0, 0.0)
+    if trajectory is None:
+        raise RuntimeError("raw TOPP-RA failed")
+    duration = float(trajectory.duration)
+    times = np.append(np.arange(int(duration * RATE_HZ) + 1) / RATE_HZ, duration)
+    return trajectory(times), trajectory
+
+
+def raw_excess(robot: ks.Robot, trajectory: object) -> float:
+    """Largest |q̇| / v_max or |q̈| / a_max of raw TOPP-RA's output on a fine time grid (1 ms)."""
+    duration = float(trajectory.duration)  # type: ignore[attr-defined]
+    times = np.linspace(0.0, duration, int(duration * 1000) + 1)
+    qd, qdd = trajectory(times, 1), trajectory(times, 2)  # type: ignore[operator]
+    return float(
+        max(np.max(np.abs(qd) / robot.velocity_limit), np.max(np.abs(qdd) / robot.acceleration_limit))
+    )
+
+
+def median_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[float]:
+    """Median wall time of each call over ``repeats`` rounds, the calls alternating within a round."""
+    samples: list[list[float]] = [[] for _ in calls]
+    for call in calls:
+        call()  # warm up (imports, caches)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for k, call in enumerate(calls):
+                start = time.perf_counter()
+                call()
+                samples[k].append(time.perf_counter() - start)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return [statistics.median(s) for s in samples]
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="time_parameterize against raw TOPP-RA")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = parser.parse_args(argv)
+    repeats = 3 if args.quick else 15
+    print(
+        f"time_parameterize vs raw TOPP-RA (seidel, ParametrizeConstAccel), {WAYPOINTS} random waypoints, "
+        f"output at {RATE_HZ:g} Hz, median of {repeats} runs\n"
+    )
+    print(
+        "| robot | joints | grid | ours (ms) | raw TOPP-RA (ms) | ratio | target | duration ours / raw (s) | raw excess |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst = 0.0
+    for name, joints in ROBOTS.items():
+        robot = ks.load_robot(name)
+        assert robot.nq == joints
+        points = waypoints(robot)
+        for grid_points in GRID_SIZES:
+            result = ks.time_parameterize(robot, points, grid_points=grid_points, rate_hz=RATE_HZ)
+            _, trajectory = raw_toppra(robot, points, grid_points)
+            ours, raw = median_seconds(
+                [
+                    lambda r=robot, p=points, g=grid_points: ks.time_parameterize(
+                        r, p, grid_points=g, rate_hz=RATE_HZ
+                    ),
+                    lambda r=robot, p=points, g=grid_points: raw_toppra(r, p, g),
+                ],
+                repeats,
+            )
+            ratio = ours / raw
+            worst = max(worst, ratio)
+            status = "ok" if ratio <= TARGET_RATIO else "MISSED"
+            print(
+                f"| {name} | {joints} | {grid_points} | {ours * 1e3:.1f} | {raw * 1e3:.1f} | {ratio:.2f} | "
+                f"<= {TARGET_RATIO:g} ({status}) | {result.duration:.3f} / {float(trajectory.duration):.3f} | "  # type: ignore[attr-defined]
+                f"{raw_excess(robot, trajectory):.3f} |"
+            )
+    print(f"\nworst ratio {worst:.2f} (target <= {TARGET_RATIO:g})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,238 @@
+"""Posture projection: every returned posture verifies; fixed feet, balance, backends, conflicts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import kinesynth as ks
+from kinesynth.robots.support import support_polygon
+from kinesynth.solvers import posture as P
+from kinesynth.solvers.qp import OSQPWorkspace, solve_cvxpy
+
+MARGIN = 0.01
+
+
+def random_requests(robot: ks.Robot, count: int, seed: int) -> list[np.ndarray]:
+    """A third near the neutral posture, a third anywhere in the limits (deep self-collision), a third
+    far outside the limits."""
+    rng = np.random.default_rng(seed)
+    span = robot.upper - robot.lower
+    requests = []
+    for i in range(count):
+        kind = i % 3
+        if kind == 0:
+            q = robot.posture("neutral") + rng.normal(0.0, 0.3, robot.nq)
+        elif kind == 1:
+            q = rng.uniform(robot.lower, robot.upper)
+        else:
+            q = rng.uniform(robot.lower - 0.5 * span, robot.upper + 0.5 * span)
+        requests.append(q)
+    return requests
+
+
+def assert_feasible(robot: ks.Robot, result: P.PostureResult, margin: float = MARGIN) -> None:
+    q = result.q
+    assert np.all(q >= robot.lower) and np.all(q <= robot.upper), "joint limits violated"
+    distances = robot.collision_distances(q, base_pose=result.base_pose)  # every pair, narrow phase
+    required = robot.pair_margins(margin) - P.DISTANCE_TOLERANCE
+    short = np.flatnonzero(distances.distance < required)
+    assert not len(short), [(distances.pair_names[k], distances.distance[k]) for k in short]
+
+
+@pytest.mark.parametrize(("name", "count"), [("isac_arm", 200), ("talos", 200), ("g1", 200)])
+def test_random_requests_come_back_feasible(name: str, count: int) -> None:
+    robot = ks.load_robot(name)
+    statuses: dict[str, int] = {}
+    moved = 0
+    for q in random_requests(robot, count, seed=7):
+        result = ks.project_posture(robot, q, margin=MARGIN)
+        assert_feasible(robot, result)
+        assert result.status in ("solved", "max_iterations")
+        statuses[result.status] = statuses.get(result.status, 0) + 1
+        moved += result.violations != ()
+    print(f"{name}: {statuses}, {moved} requests were infeasible as asked")
+    assert moved > count // 3  # the set does contain infeasible requests
+
+
+def test_pair_margins_are_capped_by_reference_clearance() -> None:
+    robot = ks.load_robot("g1")
+    margins = robot.pair_margins(MARGIN)
+    assert np.all(margins <= MARGIN)
+    assert np.all(margins[robot.reference_clearance >= MARGIN] == MARGIN)
+    capped = robot.reference_clearance < MARGIN
+    assert capped.any() and np.allclose(margins[capped], robot.reference_clearance[capped])
+    for name in robot.posture_names:  # the robot's own postures are feasible as they are
+        result = ks.project_posture(robot, robot.posture(name), margin=MARGIN)
+        assert result.iterations == 0 and np.array_equal(result.q, robot.posture(name))
+
+
+@pytest.mark.parametrize(
+    ("name", "posture"), [("isac_arm", "rest"), ("talos", "standing"), ("ur5", "neutral")]
+)
+def test_feasible_request_comes_back_unchanged(name: str, posture: str) -> None:
+    robot = ks.load_robot(name)
+    q = robot.posture(posture) + 1e-3 * np.sin(np.arange(robot.nq))
+    q = np.clip(q, robot.lower, robot.upper)
+    result = ks.project_posture(robot, q, margin=0.0)
+    assert result.status == "solved"
+    np.testing.assert_allclose(result.q, q, atol=1e-6)
+    assert result.violations == ()
+
+
+def foot_errors(robot: ks.Robot, start: np.ndarray, result: P.PostureResult) -> list[tuple[float, float]]:
+    errors = []
+    for frame in robot.feet:
+        before = robot.frame_placement(start, frame)
+        after = robot.frame_placement(result.q, frame, result.base_pose)
+        error = pin.log6(before.actInv(after)).vector
+        errors.append((float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))))
+    return errors
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_fixed_feet_and_balance(name: str) -> None:
+    robot = ks.load_robot(name)
+    standing = robot.posture("standing")
+    data = robot.update_kinematics(standing)
+    polygon = support_polygon(
+        robot.model, robot.collision_model, data, [robot.frame_id(f) for f in robot.feet]
+    )
+    rng = np.random.default_rng(3)
+    for _ in range(8):
+        target = np.clip(standing + rng.normal(0.0, 0.25, robot.nq), robot.lower, robot.upper)
+        result = ks.project_posture(robot, target, fixed_frames="feet", balance=True, start=standing)
+        assert_feasible(robot, result)
+        for position, rotation in foot_errors(robot, standing, result):
+            assert position <= 1e-4 and rotation <= 1e-3
+        configuration = robot.to_configuration(result.q, result.base_pose)
+        com = pin.centerOfMass(robot.model, robot.model.createData(), configuration)
+        assert polygon.shrunk(0.01).contains(com[:2], 1e-6), com
+        assert result.base_pose is not None and result.base_pose.shape == (7,)
+
+
+def test_balance_moves_the_centre_of_mass_over_one_foot() -> None:
+    robot = ks.load_robot("talos")
+    standing = robot.posture("standing")
+    result = ks.project_posture(
+        robot, standing, fixed_frames=["left_sole_link"], balance=True, start=standing
+    )
+    configuration = robot.to_configuration(result.q, result.base_pose)
+    com = pin.centerOfMass(robot.model, robot.model.createData(), configuration)
+    data = robot.update_kinematics(standing)
+    left = support_polygon(robot.model, robot.collision_model, data, [robot.frame_id("left_sole_link")])
+    assert not left.shrunk(0.01).contains(robot.center_of_mass(standing)[:2])  # it starts outside
+    assert left.shrunk(0.01).contains(com[:2], 1e-6)
+    assert (
+        "balance:support_polygon"
+        in P.evaluate(
+            *P.make_request(
+                robot, standing, standing, MARGIN, ["left_sole_link"], True, None, None, "osqp", 50, 0.01
+            )
+        ).violations
+    )
+
+
+def linearised_problems(robot: ks.Robot, count: int) -> list:
+    problems = []
+    for q in random_requests(robot, count, seed=11):
+        request, start = P.make_request(robot, q, None, MARGIN, (), False, None, None, "osqp", 50, 0.01)
+        problems.append(P.build_qp(request, P.evaluate(request, start))[0])
+    return problems
+
+
+@pytest.mark.parametrize("name", ["isac_arm", "talos"])
+def test_osqp_and_cvxpy_agree_on_the_linearised_qp(name: str) -> None:
+    robot = ks.load_robot(name)
+    compared = 0
+    for qp in linearised_problems(robot, 9):
+        pattern = np.ones(qp.A.shape, dtype=bool)
+        ours = OSQPWorkspace(np.eye(qp.shape[1], dtype=bool), pattern).solve(qp)
+        reference = solve_cvxpy(qp)
+        assert ours.status == reference.status
+        if ours.status == "solved":
+            np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
+            compared += 1
+    assert compared >= 5
+
+
+def test_cvxpy_backend_gives_a_verified_posture() -> None:
+    robot = ks.load_robot("isac_arm")
+    for q in random_requests(robot, 6, seed=5):
+        ours = ks.project_posture(robot, q)
+        reference = ks.project_posture(robot, q, backend="cvxpy")
+        assert_feasible(robot, reference)
+        if ours.status == reference.status == "solved" and ours.iterations == reference.iterations == 1:
+            np.testing.assert_allclose(ours.q, reference.q, atol=1e-5)
+
+
+def test_workspace_is_reused_across_a_batch() -> None:
+    robot = ks.load_robot("isac_arm")
+    requests = np.array(random_requests(robot, 12, seed=2))
+    before = {key: ws.solves for key, ws in P._WORKSPACES.get(robot, {}).items()}
+    results = ks.project_postures(robot, requests)
+    assert len(results) == 12
+    workspaces = P._WORKSPACES[robot]
+    grown = sum(ws.solves - before.get(key, 0) for key, ws in workspaces.items())
+    assert grown > len(workspaces)  # more solves than workspaces: they were reused
+
+
+def test_apply_edit_starts_from_the_current_posture() -> None:
+    robot = ks.load_robot("talos")
+    standing = robot.posture("standing")
+    delta = np.zeros(robot.nq)
+    delta[robot.joint_index("arm_left_4_joint")] = -0.6
+    result = ks.apply_edit(robot, standing, delta, fixed_frames="feet", balance=True)
+    assert_feasible(robot, result)
+    assert (
+        result.q[robot.joint_index("arm_left_4_joint")]
+        < standing[robot.joint_index("arm_left_4_joint")] - 0.3
+    )
+    for position, rotation in foot_errors(robot, standing, result):
+        assert position <= 1e-4 and rotation <= 1e-3
+
+
+def test_fixed_hand_in_collision_reports_the_conflict() -> None:
+    robot = ks.load_robot("isac_arm")
+    q = robot.posture("rest")
+    q[robot.joint_index("right_shoulder_roll")] = robot.upper[robot.joint_index("right_shoulder_roll")]
+    q[robot.joint_index("right_elbow")] = 1.6
+    q[robot.joint_index("right_shoulder_yaw")] = 1.2
+    assert robot.collision_distances(q).min_distance < 0  # hand inside the torso
+    with pytest.raises(ks.InfeasibleError) as raised:
+        ks.project_posture(robot, q, fixed_frames=["right_hand"], start=q)
+    conflicts = raised.value.conflicts
+    assert "fixed_frame:right_hand" in conflicts or any(c.startswith("collision:torso|") for c in conflicts)
+    assert any(c.startswith("collision:") for c in conflicts), conflicts
+    assert "right_hand" in str(raised.value)
+
+
+def test_unbalanceable_request_names_the_support_polygon() -> None:
+    robot = ks.load_robot("talos")
+    standing = robot.posture("standing")
+    with pytest.raises(ks.InfeasibleError) as raised:
+        ks.project_posture(
+            robot, standing, fixed_frames="feet", balance=True, start=standing, balance_margin=0.4
+        )
+    assert any(c.startswith("balance") for c in raised.value.conflicts), raised.value.conflicts
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"q_desired": np.zeros(3)}, "shape"),
+        ({"q_desired": np.full(6, np.nan)}, "right_shoulder_pitch"),
+        ({"margin": -0.1}, "margin"),
+        ({"fixed_frames": ["no_such_frame"]}, "no_such_frame"),
+        ({"balance": True}, "balance=True needs fixed_frames"),
+        ({"weights": np.zeros(6)}, "weights"),
+        ({"backend": "gurobi"}, "backend"),
+        ({"fixed_frames": "feet"}, "no feet"),
+    ],
+)
+def test_bad_input_is_named(kwargs: dict, match: str) -> None:
+    robot = ks.load_robot("isac_arm")
+    arguments = {"q_desired": robot.posture("rest"), **kwargs}
+    with pytest.raises(ks.InvalidInputError, match=match):
+        ks.project_posture(robot, **arguments)

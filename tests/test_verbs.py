@@ -1,0 +1,332 @@
+"""Verbs and adverbs (kinesynth.synthesis.verbs): exactness, generalisation, selection, input checks, files.
+
+Examples come from the simulated teacher (kinesynth.synthesis.demonstrations) on isac_arm.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+from scipy.interpolate import RBFInterpolator
+
+from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
+from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.verbs import KERNELS, Verb, VerbFileError, kernel_values
+from kinesynth.trajectory import Trajectory
+
+
+def _has(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+HAS_PROJECTION = _has("kinesynth.solvers.trajectory") or _has("kinesynth.solvers.posture")
+
+
+@pytest.fixture(scope="module")
+def teacher() -> Demonstrator:
+    return Demonstrator()
+
+
+@pytest.fixture(scope="module")
+def reach(teacher: Demonstrator) -> tuple[list[Trajectory], np.ndarray]:
+    """Noise-free reaches to the Appendix A points."""
+    adverbs = thesis_adverbs("reach", APPENDIX_A["reach"])
+    return teacher.ground_truth("reach", adverbs), adverbs
+
+
+def quiet_fit(*args, **kwargs) -> Verb:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KinesynthWarning)
+        return Verb.fit(*args, **kwargs)
+
+
+def shape_rms(a: Trajectory, b: Trajectory) -> float:
+    """RMS joint difference after normalising both to the same duration."""
+    phase = np.linspace(0.0, 1.0, 300)
+    return float(np.sqrt(np.mean((a.at(phase * a.duration) - b.at(phase * b.duration)) ** 2)))
+
+
+# ------------------------------------------------------------------------------------- exactness
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_thesis_mode_reproduces_the_examples(teacher: Demonstrator, reach, kernel: str) -> None:
+    """At an example's adverbs, eq. (15) gives back that example's keytime-aligned motion (<= 1e-8 rad)
+    and its keytime instants; generate() then differs from the recording only by the resampling of
+    the NumPoints grid (the thesis' Tables 2-4 report 4e-6 to 4e-5 for this comparison)."""
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, mode="thesis")
+    assert verb.report.kept == tuple(range(6)) and verb.num_keytimes == 2
+    aligned, instants = verb.evaluate(adverbs)
+    rms = np.sqrt(np.mean((aligned - verb.aligned_examples) ** 2, axis=1))
+    assert rms.max() <= 1e-8
+    np.testing.assert_allclose(instants, np.array(verb.report.keytimes), atol=1e-9)
+    for example, a in zip(examples, adverbs, strict=True):
+        motion = verb.generate(a, rate_hz=100.0, project=False)
+        np.testing.assert_allclose(motion.times, example.times, atol=1e-9)  # timing restored exactly
+        # The aligned grid (spacing h) samples the recording's piecewise-linear interpolant (knots
+        # every dt); at a knot, interpolating between the two grid points around it misses the kink
+        # by at most (change of slope) * h / 4 = max|second difference| / dt * h / 4.
+        h = example.duration / (verb.num_points - 1)
+        dt = float(np.diff(example.times).min())
+        kink = np.abs(np.diff(example.positions, 2, axis=0)).max(axis=0) / dt
+        assert np.all(motion.rms(example) <= kink * h / 4 + 1e-12)
+
+
+def test_generation_error_at_examples_falls_with_num_points(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    errors = []
+    for num_points in (250, 1000):
+        verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=num_points)
+        errors.append(max(verb.generate(a, 100.0, project=False).rms(e).max() for e, a in zip(examples, adverbs)))
+    assert errors[1] < errors[0] / 3  # first order in the grid spacing (see above): 4x points, ~4x less
+
+
+def reference_thesis(verb: Verb, query: np.ndarray) -> np.ndarray:
+    """Eq. (8)-(15) literally, one time index at a time (the thesis' MATLAB loop)."""
+    z = (verb.example_adverbs - verb.center) / verb.scale
+    zq = (query - verb.center) / verb.scale
+    design = np.hstack([np.ones((len(z), 1)), z])
+    gram = kernel_values(verb.kernel, np.linalg.norm(z[:, None] - z[None], axis=2), verb.widths)
+    new_a = np.hstack([np.ones((len(zq), 1)), zq])
+    new_d = kernel_values(verb.kernel, np.linalg.norm(zq[:, None] - z[None], axis=2), verb.widths)
+    out = np.empty((len(query), verb.num_points, len(verb.joint_names)))
+    for tt in range(verb.num_points):
+        b = verb.aligned_examples[:, tt, :]
+        x = np.linalg.lstsq(design, b, rcond=None)[0]  # eq. (8)
+        residual = b - design @ x  # eq. (10)
+        r = np.linalg.solve(gram, residual)  # eq. (12)
+        out[:, tt, :] = new_d @ r + new_a @ x  # eq. (15)
+    return out
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_vectorised_encoding_equals_the_per_index_formulas(teacher: Demonstrator, reach, kernel: str) -> None:
+    examples, adverbs = reach
+    query = thesis_adverbs("reach", [[7, 45, 80], [12, 30, 110], [6, 38, 100]])
+    thesis = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200)
+    np.testing.assert_allclose(thesis.evaluate(query)[0], reference_thesis(thesis, query), atol=1e-9)
+    if kernel == "bspline":
+        return  # not a SciPy kernel
+    augmented = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200, mode="augmented")
+    z = (adverbs - augmented.center) / augmented.scale
+    zq = (query - augmented.center) / augmented.scale
+    name = {"gaussian": "gaussian", "thin_plate": "thin_plate_spline"}[kernel]
+    epsilon = 1.0 / augmented.widths[0] if kernel == "gaussian" else 1.0
+    expected = np.stack(
+        [
+            RBFInterpolator(z, augmented.aligned_examples[:, tt], kernel=name, epsilon=epsilon, degree=1)(zq)
+            for tt in range(augmented.num_points)
+        ],
+        axis=1,
+    )
+    np.testing.assert_allclose(augmented.evaluate(query)[0], expected, atol=1e-9)
+
+
+# -------------------------------------------------------------------------------- generalisation
+def test_leave_one_out_generalisation_for_reach(teacher: Demonstrator) -> None:
+    """Leave-one-out over a 3 x 3 x 3 reach design (range 4/8/12 in, elevation 35/40/45 in, azimuth
+    80/100/120 deg), thesis mode, Gaussian kernel, against the teacher's noise-free ground truth.
+
+    Bound and why: neighbouring examples are 4 in, 5 in or 20 deg apart and their motions differ by
+    about 0.12-0.14 rad RMS, which is the error of copying the nearest example. Interpolation by a
+    linear term plus RBFs has an error of second order in that spacing, so for the 19 held-out
+    examples inside or on the hull of the others the verb must do at least 3x better than copying
+    the nearest example, and 0.02 rad (1.1 deg) on average: about the joint-space effect of the
+    teacher's own 5 mm target error at 0.4 m. The 8 corners are extrapolations (outside the hull
+    of the other 26); there only the linear term carries the verb, and 0.05 rad on average is asked.
+    The generated duration follows the adverbs: within 5 % of the truth's.
+    """
+    design = np.array(list(itertools.product([4, 8, 12], [35, 40, 45], [80, 100, 120])), dtype=float)
+    adverbs = thesis_adverbs("reach", design)
+    truth = teacher.ground_truth("reach", adverbs)
+    inside, corner = [], []
+    for i in range(len(adverbs)):
+        keep = [j for j in range(len(adverbs)) if j != i]
+        verb = quiet_fit([truth[j] for j in keep], adverbs[keep], robot=teacher.robot, num_points=300)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", KinesynthWarning)  # the corners are outside the hull
+            free = verb.generate(adverbs[i], 100.0, project=False)
+            timed = verb.generate(adverbs[i], 100.0, duration=truth[i].duration, project=False)
+        assert free.duration == pytest.approx(truth[i].duration, rel=0.05)
+        error = float(np.sqrt(np.mean(timed.rms(truth[i]) ** 2)))
+        z = (adverbs - adverbs.mean(axis=0)) / np.ptp(adverbs, axis=0)
+        nearest = keep[int(np.argmin(np.linalg.norm(z[keep] - z[i], axis=1)))]
+        copy_error = shape_rms(truth[nearest], truth[i])
+        (inside if verb.hull_distance(adverbs[i : i + 1])[0] < 1e-6 else corner).append((error, copy_error))
+    inside, corner = np.array(inside), np.array(corner)
+    assert len(inside) == 19 and len(corner) == 8
+    assert np.all(inside[:, 0] <= inside[:, 1] / 3), inside
+    assert inside[:, 0].mean() <= 0.02
+    assert corner[:, 0].mean() <= 0.05
+
+
+# ----------------------------------------------------------------------------------------- selection
+def test_an_extra_curl_is_dropped_and_reported(teacher: Demonstrator) -> None:
+    """Five takes of a two-curl motion, labelled by an intended tempo; in take 3 the teacher curls
+    three times. That take has one more keytime and is dropped, with its reason."""
+    reps = [2, 2, 2, 3, 2]
+    takes = [teacher.demonstrate("bicep_curl", [[n]], seed=10 + i)[0] for i, n in enumerate(reps)]
+    tempo = np.array([[0.8], [0.9], [1.0], [1.1], [1.2]])
+    with pytest.warns(KinesynthWarning, match="1 of 5 examples dropped"):
+        verb = Verb.fit(takes, tempo, robot=teacher.robot)
+    assert verb.report.kept == (0, 1, 2, 4)
+    assert [i for i, _ in verb.report.dropped] == [3]
+    reason = verb.report.dropped[0][1]
+    assert "example 3 has 5 keytimes" in reason and "have 4" in reason
+    assert verb.report.keytime_counts == (4, 4, 4, 5, 4)
+    assert "dropped example 3" in str(verb.report)
+
+
+def test_bicep_curl_repetitions_cannot_generalise(teacher: Demonstrator) -> None:
+    adverbs = thesis_adverbs("bicep_curl", APPENDIX_A["bicep_curl"])
+    examples = teacher.ground_truth("bicep_curl", adverbs)
+    with pytest.warns(KinesynthWarning) as record:
+        verb = Verb.fit(examples, adverbs, robot=teacher.robot)
+    messages = " ".join(str(w.message) for w in record)
+    assert "4 of 5 examples dropped" in messages and "cannot generalise" in messages
+    assert verb.num_examples == 1 and verb.report.kept == (4,)  # the most keytimes wins the tie
+    assert len(verb.report.dropped) == 4
+    with pytest.warns(KinesynthWarning, match="cannot generalise"):
+        one = verb.generate([1.0], 100.0, duration=examples[0].duration, project=False)
+    assert shape_rms(one, examples[0]) > 0.05  # Table 5: far from the one-curl example
+    with pytest.raises(InvalidInputError, match="augmented"):
+        quiet_fit(examples, adverbs, robot=teacher.robot, mode="augmented")
+
+
+# -------------------------------------------------------------------------------------- extrapolation
+def test_warns_outside_the_convex_hull(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        verb.generate(adverbs.mean(axis=0), 100.0, project=False)  # inside: silent
+        verb.generate(adverbs[2], 100.0, project=False)  # a vertex: silent
+    far = adverbs[2] + np.array([0.05, 0.0, 0.0])
+    distance = verb.hull_distance(far[None])[0]
+    assert distance > 0
+    with pytest.warns(KinesynthWarning, match="outside the convex hull") as record:
+        verb.generate(far, 100.0, project=False)
+    assert f"{distance:.3g} example spreads" in str(record[0].message)
+    nearest = verb.nearest_in_hull(far[None])[0]
+    assert np.linalg.norm(far - nearest) < np.linalg.norm(far - adverbs.mean(axis=0))
+
+
+def test_duration_and_batch_generation(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
+    query = np.vstack([adverbs.mean(axis=0), 0.5 * (adverbs[0] + adverbs[5])])
+    motion = verb.generate(query[0], 50.0, duration=3.0, project=False)
+    assert motion.duration == pytest.approx(3.0) and np.allclose(np.diff(motion.times)[:-1], 0.02)
+    many = verb.generate_many(query, 50.0, project=False)
+    for single, batched in zip([verb.generate(q, 50.0, project=False) for q in query], many, strict=True):
+        np.testing.assert_array_equal(single.times, batched.times)
+        np.testing.assert_allclose(single.positions, batched.positions, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------- input checks
+def test_bad_examples_are_rejected_naming_the_example(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    robot = teacher.robot
+    pairs = [(e.times, e.positions.copy()) for e in examples]
+    pairs[2][1][10, 3] = np.nan
+    with pytest.raises(InvalidInputError, match=r"examples\[2\].*nan"):
+        Verb.fit(pairs, adverbs, robot=robot)
+    short = list(examples)
+    short[1] = Trajectory(examples[1].times[:3], examples[1].positions[:3], examples[1].joint_names)
+    with pytest.raises(InvalidInputError, match=r"examples\[1\] has 3 samples"):
+        Verb.fit(short, adverbs, robot=robot)
+    fewer = list(examples)
+    fewer[4] = examples[4].select(examples[4].joint_names[:5])
+    with pytest.raises(InvalidInputError, match=r"examples\[4\] has 5 joints, examples\[0\] has 6"):
+        Verb.fit(fewer, adverbs, robot=robot)
+    with pytest.raises(InvalidInputError, match=r"shape \(E, A\) = \(6, A\).*\(5, 3\)"):
+        Verb.fit(examples, adverbs[:5], robot=robot)
+    with pytest.raises(InvalidInputError, match=r"shape \(E, A\)"):
+        Verb.fit(examples, adverbs[None], robot=robot)
+    bad = adverbs.copy()
+    bad[3, 1] = np.inf
+    with pytest.raises(InvalidInputError, match=r"adverbs\[3, 1\] \(example 3\)"):
+        Verb.fit(examples, bad, robot=robot)
+    twin = adverbs.copy()
+    twin[4] = twin[1]
+    with pytest.raises(InvalidInputError, match="examples 1 and 4 have the same adverbs"):
+        Verb.fit(examples, twin, robot=robot)
+    with pytest.raises(InvalidInputError, match="robot="):
+        Verb.fit(examples, adverbs)
+    with pytest.raises(InvalidInputError, match="kernel"):
+        Verb.fit(examples, adverbs, robot=robot, kernel="multiquadric")
+    verb = quiet_fit(examples, adverbs, robot=robot)
+    with pytest.raises(InvalidInputError, match=r"shape \(3,\)"):
+        verb.generate([0.1, 0.2], 100.0, project=False)
+
+
+def test_reordered_joints_are_matched_by_name(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    shuffled = list(examples)
+    shuffled[3] = examples[3].select(examples[3].joint_names[::-1])
+    a = quiet_fit(examples, adverbs, robot=teacher.robot)
+    b = quiet_fit(shuffled, adverbs, robot=teacher.robot)
+    np.testing.assert_allclose(a.coefficients, b.coefficients, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- files
+@pytest.mark.parametrize(("mode", "kernel"), [("thesis", "gaussian"), ("thesis", "bspline"), ("augmented", "thin_plate")])
+def test_save_and_load_give_identical_generation(teacher: Demonstrator, reach, tmp_path, mode: str, kernel: str) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, mode=mode, kernel=kernel, name="reach")
+    path = tmp_path / "reach.verb.npz"
+    verb.save(path)
+    loaded = Verb.load(path)
+    assert loaded.report == verb.report and loaded.joint_names == verb.joint_names and loaded.name == "reach"
+    for query in (adverbs.mean(axis=0), adverbs[1]):
+        a = verb.generate(query, 80.0, project=False)
+        b = loaded.generate(query, 80.0, project=False)
+        np.testing.assert_array_equal(a.times, b.times)
+        np.testing.assert_array_equal(a.positions, b.positions)
+    with np.load(path, allow_pickle=False) as data:  # plain arrays and a JSON header: no pickle
+        assert "meta" in data.files
+
+
+def test_load_rejects_other_files(tmp_path) -> None:
+    with pytest.raises(VerbFileError, match="no such file"):
+        Verb.load(tmp_path / "missing.npz")
+    other = tmp_path / "trajectory.npz"
+    np.savez(other, times=np.zeros(3))
+    with pytest.raises(VerbFileError, match="missing array"):
+        Verb.load(other)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip")
+    with pytest.raises(VerbFileError, match="not a verb file"):
+        Verb.load(junk)
+
+
+# ----------------------------------------------------------------------------------------- projection
+@pytest.mark.skipif(HAS_PROJECTION, reason="the projection exists: covered by the test below")
+def test_project_without_a_projection_says_so(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
+    with pytest.raises(KinesynthError, match="project=False"):
+        verb.generate(adverbs.mean(axis=0), 100.0)
+
+
+@pytest.mark.skipif(not HAS_PROJECTION, reason="kinesynth.solvers projection not available yet")
+def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    robot = teacher.robot
+    verb = quiet_fit(examples, adverbs, robot=robot)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KinesynthWarning)
+        query = adverbs[2] + np.array([0.0, 0.3, 0.0])  # 0.3 m above the highest example: infeasible
+        raw = verb.generate(query, 20.0, project=False)
+        motion = verb.generate(query, 20.0, project=True)
+    assert not np.all((raw.positions >= robot.lower) & (raw.positions <= robot.upper))
+    np.testing.assert_array_equal(motion.times, raw.times)
+    q = motion.positions
+    assert np.all(q >= robot.lower - 1e-6) and np.all(q <= robot.upper + 1e-6)
+    assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
