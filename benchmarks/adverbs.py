@@ -45,6 +45,7 @@ from scipy.interpolate import RBFInterpolator
 import kinesynth as ks
 from kinesynth.errors import KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.segmentation import ChainKinematics, align, segment
 from kinesynth.synthesis.verbs import Verb
 from kinesynth.trajectory import uniform_times
 
@@ -117,24 +118,32 @@ def restore(verb: Verb, aligned: np.ndarray, durations: np.ndarray, rate_hz: flo
     return ks.Trajectory(times, (1.0 - frac) * aligned[low] + frac * aligned[low + 1], verb.joint_names)
 
 
-def fit_quiet(examples: Sequence[ks.Trajectory], adverbs: np.ndarray, robot: ks.Robot, **options: object) -> Verb:
+def fit_quiet(
+    examples: Sequence[ks.Trajectory], adverbs: np.ndarray, robot: ks.Robot, **options: object
+) -> Verb:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", KinesynthWarning)
         return Verb.fit(examples, adverbs, robot=robot, num_points=NUM_POINTS, **options)
 
 
-def preprocessing_seconds(examples: Sequence[ks.Trajectory], adverbs: np.ndarray, robot: ks.Robot, repeats: int) -> float:
-    """Segmentation + selection + alignment alone: ``Verb.fit`` with a trivial encoding."""
-    verb = fit_quiet(examples, adverbs, robot, mode="thesis")
-    grid = verb.grid
-    from kinesynth.synthesis.segmentation import align
+def preprocessing(examples: Sequence[ks.Trajectory], robot: ks.Robot, verb: Verb) -> Callable[[], object]:
+    """Segmentation + alignment alone, as ``Verb.fit`` runs them (shared by both sides)."""
+    kinematics = ChainKinematics(robot, verb.joint_names)
+    pairs = [(e.times - e.start_time, e.positions) for e in examples]
 
-    def run() -> None:
-        instants = Verb._keytimes(list(examples), robot, None, verb.settings, None)
-        for i, e in enumerate(examples):
-            align(e.times - e.start_time, e.positions, np.asarray(instants[i]), grid)
+    def run() -> list[np.ndarray]:
+        indices = segment(kinematics, pairs, verb.settings)
+        return [align(t, q, t[i], verb.grid) for (t, q), i in zip(pairs, indices, strict=True)]
 
-    return median_seconds([run], repeats)[0]
+    return run
+
+
+def encoding(verb: Verb) -> Callable[[], object]:
+    """Our encoding alone (eq. 8-12 for every time index at once), on the aligned examples."""
+    durations = np.log(np.diff(np.array([verb.report.keytimes[i] for i in verb.report.kept]), axis=1))
+    rhs = np.concatenate([verb.aligned_examples.reshape(verb.num_examples, -1), durations], axis=1)
+    kept = list(verb.report.kept)
+    return lambda: Verb._fit_augmented(verb.kernel, verb.points, verb.widths, rhs, 0.0, kept)
 
 
 def reach_examples(robot: ks.Robot, resample: int | None) -> tuple[list[ks.Trajectory], np.ndarray]:
@@ -146,7 +155,9 @@ def reach_examples(robot: ks.Robot, resample: int | None) -> tuple[list[ks.Traje
     return examples, adverbs
 
 
-def g1_examples(robot: ks.Robot, count: int = 20, samples: int = 1000) -> tuple[list[ks.Trajectory], np.ndarray]:
+def g1_examples(
+    robot: ks.Robot, count: int = 20, samples: int = 1000
+) -> tuple[list[ks.Trajectory], np.ndarray]:
     """Two-arm reaches of g1: joint-space minimum-jerk from standing to adverb-dependent arm postures."""
     rng = np.random.default_rng(SEED)
     adverbs = rng.uniform([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], (count, 3))  # forward, height, spread
@@ -168,7 +179,12 @@ def g1_examples(robot: ks.Robot, count: int = 20, samples: int = 1000) -> tuple[
 
 
 def case(
-    label: str, robot: ks.Robot, examples: list[ks.Trajectory], adverbs: np.ndarray, repeats: int, targets: bool
+    label: str,
+    robot: ks.Robot,
+    examples: list[ks.Trajectory],
+    adverbs: np.ndarray,
+    repeats: int,
+    targets: bool,
 ) -> bool:
     verb = fit_quiet(examples, adverbs, robot, mode="augmented", kernel="gaussian")
     peer = PerIndexPeer(verb)
@@ -177,17 +193,18 @@ def case(
     peer_motion = peer.generate(query, RATE_HZ)
     difference = float(np.abs(ours_motion.positions - peer_motion.positions).max())
 
-    prep = preprocessing_seconds(examples, adverbs, robot, repeats)
-    fit_ours, fit_thesis, fit_peer_loop = median_seconds(
+    fit_ours, fit_thesis, prep, encode_ours, encode_peer = median_seconds(
         [
             lambda: fit_quiet(examples, adverbs, robot, mode="augmented", kernel="gaussian"),
             lambda: fit_quiet(examples, adverbs, robot, mode="thesis", kernel="gaussian"),
+            preprocessing(examples, robot, verb),
+            encoding(verb),
             lambda: PerIndexPeer(verb),
         ],
         repeats,
     )
-    fit_peer = prep + fit_peer_loop
-    encode_ratio = fit_peer_loop / max(fit_ours - prep, 1e-9)
+    fit_peer = prep + encode_peer
+    encode_ratio = encode_peer / encode_ours
     gen_ours, gen_peer = median_seconds(
         [lambda: verb.generate(query, RATE_HZ, project=False), lambda: peer.generate(query, RATE_HZ)],
         repeats,
@@ -205,7 +222,7 @@ def case(
     samples = sum(e.n_samples for e in examples)
     print(
         f"| {label} | {robot.nq} | {verb.num_examples} | {samples} | {fit_ours * 1e3:.2f} | {fit_thesis * 1e3:.2f} | "
-        f"{fit_peer * 1e3:.1f} ({prep * 1e3:.2f} + {fit_peer_loop * 1e3:.1f}) | {fit_ratio:.1f} ({encode_ratio:.0f}) | "
+        f"{fit_peer * 1e3:.1f} ({prep * 1e3:.2f} + {encode_peer * 1e3:.1f}) | {fit_ratio:.1f} ({encode_ratio:.0f}) | "
         f"{gen_ours * 1e3:.3f} | {gen_peer * 1e3:.2f} | {gen_ratio:.0f} | {difference:.1e} |"
         + (f" {'ok' if ok else 'MISSED'} |" if targets else " - |")
     )
@@ -240,21 +257,34 @@ def batch(robot: ks.Robot, count: int, repeats: int) -> None:
         for start in range(0, count, block):
             peer.evaluate(points[start : start + block])
 
-    t_ours, t_peer, t_ours_eq, t_peer_eq = median_seconds([ours, theirs, ours_aligned, theirs_aligned], repeats)
-    check = max(float(np.abs(a.positions - b.positions).max()) for a, b in zip(ours()[:50], theirs()[:50], strict=True))
-    print(f"\nBatch generation at {count} adverb points inside the hull (isac_arm reach, 100 Hz output), "
-          f"median of {repeats}:\n")
+    t_ours, t_peer, t_ours_eq, t_peer_eq = median_seconds(
+        [ours, theirs, ours_aligned, theirs_aligned], repeats
+    )
+    check = max(
+        float(np.abs(a.positions - b.positions).max())
+        for a, b in zip(ours()[:50], theirs()[:50], strict=True)
+    )
+    print(
+        f"\nBatch generation at {count} adverb points inside the hull (isac_arm reach, 100 Hz output), "
+        f"median of {repeats}:\n"
+    )
     print("| stage | ours (s) | per-index peer (s) | ratio | per point ours (µs) |")
     print("|---|---:|---:|---:|---:|")
-    print(f"| eq. (15), {NUM_POINTS} x 6 per point | {t_ours_eq:.3f} | {t_peer_eq:.3f} | {t_peer_eq / t_ours_eq:.0f} | "
-          f"{t_ours_eq / count * 1e6:.1f} |")
-    print(f"| + timing, resampling, Trajectory | {t_ours:.3f} | {t_peer:.3f} | {t_peer / t_ours:.1f} | "
-          f"{t_ours / count * 1e6:.1f} |")
+    print(
+        f"| eq. (15), {NUM_POINTS} x 6 per point | {t_ours_eq:.3f} | {t_peer_eq:.3f} | {t_peer_eq / t_ours_eq:.0f} | "
+        f"{t_ours_eq / count * 1e6:.1f} |"
+    )
+    print(
+        f"| + timing, resampling, Trajectory | {t_ours:.3f} | {t_peer:.3f} | {t_peer / t_ours:.1f} | "
+        f"{t_ours / count * 1e6:.1f} |"
+    )
     print(f"\nmax |ours - peer| over the first 50 motions: {check:.1e} rad")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Verb fit / generate against a per-time-index RBFInterpolator loop")
+    parser = argparse.ArgumentParser(
+        description="Verb fit / generate against a per-time-index RBFInterpolator loop"
+    )
     parser.add_argument("--quick", action="store_true", help="fewer repeats, 1,000 batch points")
     args = parser.parse_args(argv)
     repeats = 5 if args.quick else 21

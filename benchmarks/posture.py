@@ -390,7 +390,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(
         "\nratio: PlaCo's median over the same requests divided by the method's median (> 1: faster than PlaCo)."
     )
-    print("failures: InfeasibleError (ours) or an exception from PlaCo's QP; they count as not verified.\n")
+    print(
+        "failures: calls that raised (ours: InfeasibleError, or another exception named in the last column; "
+        "PlaCo: its QPError); they count as not verified.\n"
+    )
     for note in notes:
         print(f"- {note}")
     print("\n### targets (from the issue)\n")

@@ -61,14 +61,18 @@ VARIANTS_FULL = (
 VARIANTS_QUICK = (("thesis", "gaussian", 0.0), ("augmented", "thin_plate", 0.0))
 
 
-def fit(examples: Sequence[ks.Trajectory], adverbs: np.ndarray, robot: ks.Robot, **options: object) -> tuple[Verb, list[str]]:
+def fit(
+    examples: Sequence[ks.Trajectory], adverbs: np.ndarray, robot: ks.Robot, **options: object
+) -> tuple[Verb, list[str]]:
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always", KinesynthWarning)
         verb = Verb.fit(examples, adverbs, robot=robot, **options)
     return verb, [str(w.message) for w in record]
 
 
-def generate(verb: Verb, adverbs: np.ndarray, rate_hz: float, duration: float | None = None) -> tuple[ks.Trajectory, list[str]]:
+def generate(
+    verb: Verb, adverbs: np.ndarray, rate_hz: float, duration: float | None = None
+) -> tuple[ks.Trajectory, list[str]]:
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always", KinesynthWarning)
         motion = verb.generate(adverbs, rate_hz, duration=duration, project=False)
@@ -78,7 +82,9 @@ def generate(verb: Verb, adverbs: np.ndarray, rate_hz: float, duration: float | 
 def shape_rms(motion: ks.Trajectory, truth: ks.Trajectory) -> np.ndarray:
     """Per-joint RMS of ``motion`` against ``truth`` after bringing both to the truth's duration."""
     phase = np.linspace(0.0, 1.0, 400)
-    return np.sqrt(np.mean((motion.at(phase * motion.duration) - truth.at(phase * truth.duration)) ** 2, axis=0))
+    return np.sqrt(
+        np.mean((motion.at(phase * motion.duration) - truth.at(phase * truth.duration)) ** 2, axis=0)
+    )
 
 
 def fmt(values: Sequence[float]) -> str:
@@ -108,7 +114,9 @@ def kept_table(verb: Verb, name: str) -> None:
 def rms_table(name: str, verb: Verb, examples: list[ks.Trajectory], joints: int) -> None:
     """Table 2-5: generated motions whose adverbs equal an example's, against that example."""
     table_b, table_a = APPENDIX_B[name], APPENDIX_A[name]
-    print(f"Table {TABLE[name]}: {TITLES[name]}, RMS values (rad) for generated motions and corresponding examples\n")
+    print(
+        f"Table {TABLE[name]}: {TITLES[name]}, RMS values (rad) for generated motions and corresponding examples\n"
+    )
     header = " | ".join(f"J{j + 1} RMS" for j in range(joints))
     print(f"| Example | Gen. Motion | {header} | eq. 15 | note |")
     print("|---:|---:|" + "---:|" * joints + "---:|---|")
@@ -121,10 +129,10 @@ def rms_table(name: str, verb: Verb, examples: list[ks.Trajectory], joints: int)
         example = examples[i]
         rate = (example.n_samples - 1) / example.duration
         if verb.num_examples == 1 and i not in verb.report.kept:
-            motion, notes = generate(verb, adverbs_b[g], rate, duration=example.duration)
+            motion, _ = generate(verb, adverbs_b[g], rate, duration=example.duration)
             note = "example not kept: the verb gives its single example's motion"
         else:
-            motion, notes = generate(verb, adverbs_b[g], rate)
+            motion, _ = generate(verb, adverbs_b[g], rate)
             note = "" if i in verb.report.kept else "example not kept (dropped)"
         rms = shape_rms(motion, example) if note else motion.rms(example)
         aligned, _ = verb.evaluate(adverbs_b[g])
@@ -143,7 +151,9 @@ def appendix_b_table(name: str, verb: Verb, teacher: Demonstrator) -> None:
     adverbs = thesis_adverbs(name, table)
     truths = teacher.ground_truth(name, adverbs, rate_hz=RATE_HZ)
     print(f"{TITLES[name]}: Appendix B against the teacher's ground truth (beyond the thesis)\n")
-    print("| Gen. Motion | adverbs | outside hull (spreads) | duration gen / truth (s) | RMS mean (rad) | RMS max joint (rad) |")
+    print(
+        "| Gen. Motion | adverbs | outside hull (spreads) | duration gen / truth (s) | RMS mean (rad) | RMS max joint (rad) |"
+    )
     print("|---:|---|---:|---:|---:|---:|")
     for g, (row, truth) in enumerate(zip(table, truths, strict=True)):
         free, _ = generate(verb, adverbs[g], RATE_HZ)
@@ -162,16 +172,23 @@ def appendix_b_table(name: str, verb: Verb, teacher: Demonstrator) -> None:
 
 
 def leave_one_out(
-    name: str, teacher: Demonstrator, variants: Sequence[tuple[str, str, float]], noisy_examples: list[ks.Trajectory]
+    name: str,
+    teacher: Demonstrator,
+    variants: Sequence[tuple[str, str, float]],
+    noisy_examples: list[ks.Trajectory],
 ) -> None:
     adverbs = thesis_adverbs(name, APPENDIX_A[name])
     truths = teacher.ground_truth(name, adverbs, rate_hz=RATE_HZ)
     joints = truths[0].n_joints
-    print(f"{TITLES[name]}: leave-one-out over the {len(adverbs)} Appendix A examples, RMS (rad) against the ground truth\n")
+    print(
+        f"{TITLES[name]}: leave-one-out over the {len(adverbs)} Appendix A examples, RMS (rad) against the ground truth\n"
+    )
     header = " | ".join(f"J{j + 1}" for j in range(joints))
     print(f"| examples | mode | kernel | smoothing | {header} | all | copy nearest |")
     print("|---|---|---|---:|" + "---:|" * joints + "---:|---:|")
-    scaled = (adverbs - adverbs.mean(axis=0)) / np.where(np.ptp(adverbs, axis=0) > 0, np.ptp(adverbs, axis=0), 1.0)
+    scaled = (adverbs - adverbs.mean(axis=0)) / np.where(
+        np.ptp(adverbs, axis=0) > 0, np.ptp(adverbs, axis=0), 1.0
+    )
     for label, examples in (("noise-free", truths), ("demonstrated", noisy_examples)):
         baseline = []
         for i in range(len(adverbs)):
@@ -183,7 +200,14 @@ def leave_one_out(
             errors = []
             for i in range(len(adverbs)):
                 others = [j for j in range(len(adverbs)) if j != i]
-                verb, _ = fit([examples[j] for j in others], adverbs[others], teacher.robot, mode=mode, kernel=kernel, smoothing=smoothing)
+                verb, _ = fit(
+                    [examples[j] for j in others],
+                    adverbs[others],
+                    teacher.robot,
+                    mode=mode,
+                    kernel=kernel,
+                    smoothing=smoothing,
+                )
                 motion, _ = generate(verb, adverbs[i], RATE_HZ, duration=truths[i].duration)
                 errors.append(motion.rms(truths[i]))
             errors = np.array(errors)
@@ -203,12 +227,16 @@ def curl_table(verb: Verb, examples: list[ks.Trajectory], notes: list[str]) -> N
     for note in warned:
         print(f"- warning at generate: {note}")
     durations = [f"{e.duration:.2f}" for e in examples]
-    print(f"- example durations (s): {', '.join(durations)}; generated at 1 rep: "
-          f"{generate(verb, thesis_adverbs('bicep_curl', [[1]])[0], RATE_HZ)[0].duration:.2f} s\n")
+    print(
+        f"- example durations (s): {', '.join(durations)}; generated at 1 rep: "
+        f"{generate(verb, thesis_adverbs('bicep_curl', [[1]])[0], RATE_HZ)[0].duration:.2f} s\n"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="thesis Tables 2-5 on isac_arm, and leave-one-out generalisation")
+    parser = argparse.ArgumentParser(
+        description="thesis Tables 2-5 on isac_arm, and leave-one-out generalisation"
+    )
     parser.add_argument("--quick", action="store_true", help="two variants in the leave-one-out tables")
     args = parser.parse_args(argv)
     variants = VARIANTS_QUICK if args.quick else VARIANTS_FULL

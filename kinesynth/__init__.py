@@ -11,11 +11,14 @@ from kinesynth.errors import (
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
+from kinesynth.solvers.trajectory import TrajectoryResult, project_trajectory
 from kinesynth.synthesis.keyframes import KeyframeMotion
+from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
 __all__ = [
     "CollisionDistances",
+    "FitReport",
     "InfeasibleError",
     "InvalidInputError",
     "KeyframeMotion",
@@ -27,11 +30,14 @@ __all__ = [
     "TactileSkin",
     "Trajectory",
     "TrajectoryFileError",
+    "TrajectoryResult",
+    "Verb",
     "apply_edit",
     "list_robots",
     "load_robot",
     "project_posture",
     "project_postures",
+    "project_trajectory",
     "time_parameterize",
 ]
 __version__ = "0.1.0"

@@ -119,7 +119,10 @@ def test_demonstrations_are_deterministic_per_seed(teacher: Demonstrator) -> Non
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x.times, y.times)
         np.testing.assert_array_equal(x.positions, y.positions)
-    assert any(x.n_samples != z.n_samples or not np.array_equal(x.positions, z.positions) for x, z in zip(a, c, strict=True))
+    assert any(
+        x.n_samples != z.n_samples or not np.array_equal(x.positions, z.positions)
+        for x, z in zip(a, c, strict=True)
+    )
 
 
 def test_human_variability(teacher: Demonstrator) -> None:
@@ -167,10 +170,16 @@ def test_keytime_structure_of_the_four_verbs(teacher: Demonstrator) -> None:
     for seed in (None, 1):
         for verb, expected in (("reach", 2), ("return", 2), ("handshake", 6)):
             adverbs = thesis_adverbs(verb, APPENDIX_A[verb])
-            examples = teacher.ground_truth(verb, adverbs) if seed is None else teacher.demonstrate(verb, adverbs, seed)
+            examples = (
+                teacher.ground_truth(verb, adverbs)
+                if seed is None
+                else teacher.demonstrate(verb, adverbs, seed)
+            )
             assert [keytime_count(teacher, e) for e in examples] == [expected] * len(adverbs), verb
-        curls = teacher.ground_truth("bicep_curl", [[1], [3]]) if seed is None else teacher.demonstrate(
-            "bicep_curl", [[1], [3]], seed
+        curls = (
+            teacher.ground_truth("bicep_curl", [[1], [3]])
+            if seed is None
+            else teacher.demonstrate("bicep_curl", [[1], [3]], seed)
         )
         # one centroid maximum per curl, plus the first and last sample
         assert [keytime_count(teacher, e) for e in curls] == [3, 5]

@@ -15,6 +15,13 @@ from scipy.interpolate import RBFInterpolator
 
 from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.segmentation import (
+    ChainKinematics,
+    SegmentationSettings,
+    find_keytimes,
+    keytime_grid,
+    segment,
+)
 from kinesynth.synthesis.verbs import KERNELS, Verb, VerbFileError, kernel_values
 from kinesynth.trajectory import Trajectory
 
@@ -83,7 +90,12 @@ def test_generation_error_at_examples_falls_with_num_points(teacher: Demonstrato
     errors = []
     for num_points in (250, 1000):
         verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=num_points)
-        errors.append(max(verb.generate(a, 100.0, project=False).rms(e).max() for e, a in zip(examples, adverbs)))
+        errors.append(
+            max(
+                verb.generate(a, 100.0, project=False).rms(e).max()
+                for e, a in zip(examples, adverbs, strict=True)
+            )
+        )
     assert errors[1] < errors[0] / 3  # first order in the grid spacing (see above): 4x points, ~4x less
 
 
@@ -113,7 +125,9 @@ def test_vectorised_encoding_equals_the_per_index_formulas(teacher: Demonstrator
     np.testing.assert_allclose(thesis.evaluate(query)[0], reference_thesis(thesis, query), atol=1e-9)
     if kernel == "bspline":
         return  # not a SciPy kernel
-    augmented = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200, mode="augmented")
+    augmented = quiet_fit(
+        examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200, mode="augmented"
+    )
     z = (adverbs - augmented.center) / augmented.scale
     zq = (query - augmented.center) / augmented.scale
     name = {"gaussian": "gaussian", "thin_plate": "thin_plate_spline"}[kernel]
@@ -164,6 +178,67 @@ def test_leave_one_out_generalisation_for_reach(teacher: Demonstrator) -> None:
     assert np.all(inside[:, 0] <= inside[:, 1] / 3), inside
     assert inside[:, 0].mean() <= 0.02
     assert corner[:, 0].mean() <= 0.05
+
+
+def test_kernels() -> None:
+    d = np.array([[0.0, 0.5, 1.0, 2.0, 3.0]])
+    np.testing.assert_allclose(kernel_values("gaussian", d, np.full(5, 2.0)), np.exp(-((d / 2.0) ** 2)))
+    # Rose et al.: support = twice the nearest-neighbour distance (1 here): 1 at 0, 1/4 at the neighbour
+    np.testing.assert_allclose(kernel_values("bspline", d, np.full(5, 2.0)), [[1.0, 23 / 32, 0.25, 0.0, 0.0]])
+    np.testing.assert_allclose(
+        kernel_values("thin_plate", d, np.ones(5)),
+        [[0.0, 0.25 * np.log(0.5), 0.0, 4 * np.log(2), 9 * np.log(3)]],
+    )
+
+
+def test_widths_come_from_the_data(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    z = (adverbs - adverbs.mean(axis=0)) / np.ptp(adverbs, axis=0)
+    d = np.linalg.norm(z[:, None] - z[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    gaussian = quiet_fit(examples, adverbs, robot=teacher.robot, kernel="gaussian", num_points=50)
+    np.testing.assert_allclose(gaussian.widths, d.min(axis=1).mean())
+    bspline = quiet_fit(examples, adverbs, robot=teacher.robot, kernel="bspline", num_points=50)
+    np.testing.assert_allclose(bspline.widths, 2 * d.min(axis=1))
+
+
+def test_given_keytimes_need_no_robot() -> None:
+    """Synthetic examples with known keytimes: q(t) = a * sin(pi t / T) on [0, T], peak at T / 2."""
+    amplitudes = np.array([0.5, 1.0, 1.5])
+    durations = np.array([1.0, 1.5, 2.0])
+    examples, keytimes = [], []
+    for a, d in zip(amplitudes, durations, strict=True):
+        t = np.linspace(0.0, d, 101)
+        examples.append(Trajectory(t, np.column_stack([a * np.sin(np.pi * t / d)] * 2), ["j1", "j2"]))
+        keytimes.append([0.0, d / 2, d])
+    verb = Verb.fit(examples, np.column_stack([amplitudes, durations]), keytimes=keytimes, num_points=101)
+    # 101 samples over 1.5 s, keytimes on samples 0, 50, 100 = eq. (1)'s grid: reproduced exactly
+    motion = verb.generate([1.0, 1.5], 100.0 / 1.5, project=False)
+    np.testing.assert_allclose(motion.times, examples[1].times, atol=1e-12)
+    np.testing.assert_allclose(motion.positions, examples[1].positions, atol=1e-12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KinesynthWarning)
+        between = verb.generate([1.25, 1.75], 100.0, project=False)
+    assert between.duration == pytest.approx(1.75, abs=0.05) and between.positions.max() == pytest.approx(
+        1.25, abs=0.05
+    )
+    with pytest.raises(InvalidInputError, match="no robot"):
+        verb.generate([1.0, 1.5], 100.0)
+
+
+# -------------------------------------------------------------------------------------- segmentation
+def test_segmentation_of_fast_recordings_matches_the_full_rate_peaks(teacher: Demonstrator) -> None:
+    """At 1 kHz the centroid is computed every 10th sample, then each maximum refined at full rate:
+    the keytimes are those of the full-rate centroid."""
+    truth = teacher.ground_truth("handshake", thesis_adverbs("handshake", [[90]]), rate_hz=1000.0)[0]
+    kinematics = ChainKinematics(teacher.robot, truth.joint_names)
+    settings = SegmentationSettings()
+    full = find_keytimes(kinematics.centroid_distance(truth.positions), truth.times, settings)
+    (fast,) = segment(kinematics, [(truth.times, truth.positions)], settings)
+    assert len(full) == 6
+    np.testing.assert_array_equal(fast, full)
+    grid = keytime_grid(6, 1000)
+    np.testing.assert_array_equal(grid, [0, 200, 400, 599, 799, 999])  # eq. (1): floor(k / 5 * 999 + 0.5)
 
 
 # ----------------------------------------------------------------------------------------- selection
@@ -276,8 +351,12 @@ def test_reordered_joints_are_matched_by_name(teacher: Demonstrator, reach) -> N
 
 
 # ---------------------------------------------------------------------------------------------- files
-@pytest.mark.parametrize(("mode", "kernel"), [("thesis", "gaussian"), ("thesis", "bspline"), ("augmented", "thin_plate")])
-def test_save_and_load_give_identical_generation(teacher: Demonstrator, reach, tmp_path, mode: str, kernel: str) -> None:
+@pytest.mark.parametrize(
+    ("mode", "kernel"), [("thesis", "gaussian"), ("thesis", "bspline"), ("augmented", "thin_plate")]
+)
+def test_save_and_load_give_identical_generation(
+    teacher: Demonstrator, reach, tmp_path, mode: str, kernel: str
+) -> None:
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot, mode=mode, kernel=kernel, name="reach")
     path = tmp_path / "reach.verb.npz"

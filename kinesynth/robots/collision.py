@@ -89,11 +89,21 @@ class CollisionDistances:
 
     @property
     def min_distance(self) -> float:
-        return float(self.distance.min()) if len(self.distance) else float("inf")
+        """The smallest distance: exact when an exact pair is the closest, else the smallest lower bound."""
+        return float(self.distance[self._closest()]) if len(self.distance) else float("inf")
 
     @property
     def closest_pair(self) -> tuple[str, str] | None:
-        return self.pair_names[int(np.argmin(self.distance))] if len(self.distance) else None
+        return self.pair_names[self._closest()] if len(self.distance) else None
+
+    def _closest(self) -> int:
+        exact = np.flatnonzero(self.exact)
+        bound = np.flatnonzero(~self.exact)
+        best_exact = exact[np.argmin(self.distance[exact])] if len(exact) else None
+        best_bound = bound[np.argmin(self.distance[bound])] if len(bound) else None
+        if best_exact is not None and (best_bound is None or self.distance[best_exact] <= self.distance[best_bound]):
+            return int(best_exact)
+        return int(best_bound if best_bound is not None else np.argmin(self.distance))
 
     def within(self, threshold: float) -> np.ndarray:
         """Indices of the pairs closer than ``threshold``."""

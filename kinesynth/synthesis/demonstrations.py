@@ -85,6 +85,7 @@ __all__ = [
     "Variability",
     "Workspace",
     "curl_adverbs",
+    "elbow_targets",
     "handshake_adverbs",
     "reach_adverbs",
     "thesis_adverbs",
@@ -183,7 +184,9 @@ class Workspace:
     curl_point: tuple[float, float, float] = (0.36, -0.24, 0.92)  #: world point of the curl's low end (m)
     curl_top: tuple[float, float, float] = (0.28, -0.24, 1.10)  #: the "fixed point above" it (m)
 
-    def point(self, shoulder: FloatArray, range_m: float, elevation_m: float, azimuth_rad: float) -> FloatArray:
+    def point(
+        self, shoulder: FloatArray, range_m: float, elevation_m: float, azimuth_rad: float
+    ) -> FloatArray:
         """World position of the hand target for SI adverbs (range, elevation, azimuth)."""
         rho = self.range_offset + self.range_scale * range_m
         direction = np.array([math.sin(azimuth_rad), math.cos(azimuth_rad), 0.0])
@@ -215,11 +218,15 @@ class Variability:
                 raise InvalidInputError(f"Variability.{name} must be >= 0, got {getattr(self, name)!r}")
         low, high = self.rate_hz
         if not 0.0 < low <= high:
-            raise InvalidInputError(f"Variability.rate_hz must be (low, high) with 0 < low <= high, got {self.rate_hz}")
+            raise InvalidInputError(
+                f"Variability.rate_hz must be (low, high) with 0 < low <= high, got {self.rate_hz}"
+            )
 
     @property
     def is_noise_free(self) -> bool:
-        return self.timing == self.segment_timing == self.target == self.path == self.tremor == self.quantum == 0
+        return (
+            self.timing == self.segment_timing == self.target == self.path == self.tremor == self.quantum == 0
+        )
 
 
 #: No variability: nominal timing, exact targets and paths, no tremor or quantisation, 100 Hz.
@@ -267,6 +274,8 @@ class _Plan:
 class Demonstrator:
     """A simulated teacher guiding ``robot`` (default ``isac_arm``) through the thesis' four verbs.
 
+    ``robot`` must have isac_arm's frames (``right_shoulder``, ``right_forearm``, ``right_hand``).
+
     ``demonstrate(verb, adverbs, seed)`` gives one noisy example per adverb row, deterministic per
     seed; ``ground_truth(verb, adverbs)`` the same teacher without variability.
     """
@@ -286,7 +295,7 @@ class Demonstrator:
         workspace: Workspace | None = None,
     ) -> None:
         self.robot = load_robot("isac_arm") if robot is None else robot
-        for frame in (self.HAND, self.SHOULDER):
+        for frame in (self.HAND, self.SHOULDER, ELBOW_FRAME):
             self.robot.frame_id(frame)
         self.variability = Variability() if variability is None else variability
         self.workspace = Workspace() if workspace is None else workspace
@@ -383,7 +392,11 @@ class Demonstrator:
         plan = self._plan(verb, row, target_error)
         total = rng.uniform(1 - var.timing, 1 + var.timing) if var.timing > 0 else 1.0
         n_seg = len(plan.segments)
-        seg = rng.uniform(1 - var.segment_timing, 1 + var.segment_timing, n_seg) if var.segment_timing > 0 else None
+        seg = (
+            rng.uniform(1 - var.segment_timing, 1 + var.segment_timing, n_seg)
+            if var.segment_timing > 0
+            else None
+        )
         durations = np.array([s.duration for s in plan.segments]) * total
         if seg is not None:
             durations = durations * seg
@@ -395,7 +408,7 @@ class Demonstrator:
                 bumps.append(np.zeros(3))
         rate = rng.uniform(*var.rate_hz) if var.rate_hz[1] > var.rate_hz[0] else var.rate_hz[0]
         bounds = np.concatenate([[0.0], np.cumsum(durations)])
-        count = max(int(math.floor(bounds[-1] * rate)) + 1, 2)
+        count = max(math.floor(bounds[-1] * rate) + 1, 2)
         times = np.arange(count) / rate
         hand = _hand_path(plan.segments, bounds, np.array(bumps), times)
         q = self._ik.solve_path(hand)
@@ -422,7 +435,9 @@ def _perpendicular(direction: FloatArray, rng: np.random.Generator) -> FloatArra
     return v / max(float(np.linalg.norm(v)), 1e-12)
 
 
-def _hand_path(segments: Sequence[Segment], bounds: FloatArray, bumps: FloatArray, times: FloatArray) -> FloatArray:
+def _hand_path(
+    segments: Sequence[Segment], bounds: FloatArray, bumps: FloatArray, times: FloatArray
+) -> FloatArray:
     """Hand positions (T, 3): minimum-jerk along each segment plus its half-sine bump."""
     idx = np.clip(np.searchsorted(bounds, times, side="right") - 1, 0, len(segments) - 1)
     tau = np.clip((times - bounds[idx]) / (bounds[idx + 1] - bounds[idx]), 0.0, 1.0)
@@ -459,9 +474,12 @@ def elbow_targets(shoulder: FloatArray, hand: FloatArray) -> FloatArray:
 
 
 class _PlacoIK:
-    """PlaCo kinematics: hard position task on the hand, soft joints task toward ``rest``, joint limits."""
+    """PlaCo kinematics (fixed base, joint limits): soft tasks on the hand position (dominant), the
+    elbow position (:func:`elbow_targets`) and each joint toward ``rest``."""
 
-    def __init__(self, robot: Robot, hand: str, rest: FloatArray, posture_weight: float) -> None:
+    def __init__(
+        self, robot: Robot, hand: str, rest: FloatArray, posture_weight: float | Sequence[float]
+    ) -> None:
         import placo
 
         self.names = list(robot.joint_names)
@@ -487,7 +505,9 @@ class _PlacoIK:
         self.shoulder = robot.frame_position(self.rest, "right_shoulder")
         rest_hand = robot.frame_position(self.rest, hand)[None]
         # the elbow target at the rest hand position is the rest elbow, so rest is the IK's optimum there
-        self.elbow_offset = robot.frame_position(self.rest, ELBOW_FRAME) - elbow_targets(self.shoulder, rest_hand)[0]
+        self.elbow_offset = (
+            robot.frame_position(self.rest, ELBOW_FRAME) - elbow_targets(self.shoulder, rest_hand)[0]
+        )
 
     def _set(self, q: FloatArray) -> None:
         for name, value in zip(self.names, q, strict=True):

@@ -76,7 +76,7 @@ def _rotate(r: FloatArray, axis: FloatArray, angle: FloatArray) -> FloatArray:
         a = int(aligned[0])
         b, c = (a + 1) % 3, (a + 2) % 3
         cos, sin = np.cos(angle), np.sign(axis[a]) * np.sin(angle)
-        out = np.empty(r.shape[:2] + (len(angle),))
+        out = np.empty((*r.shape[:2], len(angle)))
         out[:, a] = r[:, a]
         out[:, b] = r[:, b] * cos + r[:, c] * sin
         out[:, c] = r[:, c] * cos - r[:, b] * sin
@@ -120,7 +120,8 @@ class ChainKinematics:
         reference = robot.to_configuration(robot.posture("neutral"))
         data = model.createData()
         pin.forwardKinematics(model, data, reference)
-        self._joints: list[tuple[int, int, FloatArray, FloatArray, FloatArray | None, str]] = []
+        # (joint, parent, placement rotation or None for identity, translation, axis, kind)
+        self._joints: list[tuple[int, int, FloatArray | None, FloatArray, FloatArray | None, str]] = []
         self._exact = True
         for j in range(1, model.njoints):
             parent = int(model.parents[j])
@@ -136,13 +137,20 @@ class ChainKinematics:
                     self._exact = False
                     kind, axis = "other", motion
                 rotation, translation = np.array(placement.rotation), np.array(placement.translation)
-                self._joints.append((j, parent, rotation, translation, axis, kind))
+                identity = np.array_equal(rotation, np.eye(3))
+                self._joints.append((j, parent, None if identity else rotation, translation, axis, kind))
             else:
                 local = data.liMi[j]
-                self._joints.append((j, parent, np.array(local.rotation), np.array(local.translation), None, "fixed"))
+                rotation = np.array(local.rotation)
+                identity = np.array_equal(rotation, np.eye(3))
+                self._joints.append(
+                    (j, parent, None if identity else rotation, np.array(local.translation), None, "fixed")
+                )
         self._columns = columns
         self._frame_parent = [int(model.frames[model.getFrameId(f)].parentJoint) for f in self.frames]
-        self._frame_offset = np.array([model.frames[model.getFrameId(f)].placement.translation for f in self.frames])
+        self._frame_offset = np.array(
+            [model.frames[model.getFrameId(f)].placement.translation for f in self.frames]
+        )
         if self._exact:
             self._exact = self._check()
 
@@ -187,19 +195,37 @@ class ChainKinematics:
                 p = p_parent + r_parent @ translation
             else:
                 p = _column(p_parent) + _apply(r_parent, translation)
-            r = r_parent if np.array_equal(rotation, np.eye(3)) else _rmul(r_parent, rotation)
-            if kind == "revolute":
-                r = _rotate(r, axis, columns[self._columns[j]])
-            elif kind == "prismatic":
-                p = _column(p) + _apply(r if r.ndim == 3 else r[:, :, None], axis) * columns[self._columns[j]]
+            r = r_parent if rotation is None else _rmul(r_parent, rotation)
+            if kind in ("revolute", "prismatic"):
+                angle = columns[self._columns[j]]
+                if angle[0] == angle[-1] and np.all(angle == angle[0]):  # a joint that does not move
+                    local = pin.exp6(pin.Motion(self._motion(axis, kind) * angle[0]))
+                    p = (
+                        p + _apply(r, np.array(local.translation))
+                        if r.ndim == 2
+                        else _column(p) + _apply(r, np.array(local.translation))
+                    )
+                    r = _rmul(r, np.array(local.rotation))
+                elif kind == "revolute":
+                    r = _rotate(r, axis, angle)
+                else:
+                    p = _column(p) + _apply(r if r.ndim == 3 else r[:, :, None], axis) * angle
             rotations[j], translations[j] = r, p
         count = len(q)
         out = np.empty((count, len(self.frames), 3))
         for f, (parent, offset) in enumerate(zip(self._frame_parent, self._frame_offset, strict=True)):
             r = rotations[parent]
-            position = _column(translations[parent]) + (_apply(r, offset) if r.ndim == 3 else _column(r @ offset))
+            position = _column(translations[parent]) + (
+                _apply(r, offset) if r.ndim == 3 else _column(r @ offset)
+            )
             out[:, f] = np.broadcast_to(position, (3, count)).T
         return out
+
+    @staticmethod
+    def _motion(axis: FloatArray, kind: str) -> FloatArray:
+        """The joint's motion subspace (linear, angular) for a unit joint velocity."""
+        zero = np.zeros(3)
+        return np.concatenate([zero, axis]) if kind == "revolute" else np.concatenate([axis, zero])
 
     def positions(self, q: FloatArray) -> FloatArray:
         """World positions (T, F, 3) of the chain frames for postures ``q`` (T, n)."""
@@ -255,21 +281,25 @@ def find_keytimes(distance: FloatArray, times: FloatArray, settings: Segmentatio
     span = float(np.ptp(distance))
     prominence = max(settings.prominence * span, settings.min_prominence)
     peaks, _ = find_peaks(distance, distance=separation, prominence=prominence)
-    keep = (times[peaks] - times[0] >= settings.min_separation) & (times[-1] - times[peaks] >= settings.min_separation)
+    keep = (times[peaks] - times[0] >= settings.min_separation) & (
+        times[-1] - times[peaks] >= settings.min_separation
+    )
     return np.concatenate([[0], peaks[keep], [last]]).astype(int)
 
 
 #: the centroid is first computed at most this often (s); maxima are then refined at full rate
-COARSE_STEP = 0.005
+COARSE_STEP = 0.01
 
 
 def segment(
-    kinematics: ChainKinematics, examples: Sequence[tuple[FloatArray, FloatArray]], settings: SegmentationSettings
+    kinematics: ChainKinematics,
+    examples: Sequence[tuple[FloatArray, FloatArray]],
+    settings: SegmentationSettings,
 ) -> list[np.ndarray]:
     """Keytime sample indices of each example (times (T,), positions (T, n)), all examples at once.
 
     The centroid distance is computed at about ``1 / COARSE_STEP`` Hz (every sample of recordings
-    at up to 200 Hz), its maxima found by :func:`find_keytimes`, then each maximum is moved to the
+    at up to 200 Hz; every k-th of faster ones), its maxima found by :func:`find_keytimes`, then each maximum is moved to the
     largest full-rate sample within one coarse step of it. Two batched forward-kinematics passes
     serve every example.
     """
@@ -294,7 +324,9 @@ def segment(
     for e, ((times, _), keys, stride) in enumerate(zip(examples, coarse, strides, strict=True)):
         if stride > 1:
             for k in range(1, len(keys) - 1):
-                windows.append((e, k, np.arange(max(keys[k] - stride + 1, 1), min(keys[k] + stride, len(times) - 1))))
+                windows.append(
+                    (e, k, np.arange(max(keys[k] - stride + 1, 1), min(keys[k] + stride, len(times) - 1)))
+                )
     if windows:
         fine = kinematics.centroid(np.concatenate([examples[e][1][w] for e, _, w in windows]))
         start = 0
@@ -308,7 +340,9 @@ def segment(
 def keytime_grid(num_keytimes: int, num_points: int) -> np.ndarray:
     """Grid indices of the keytimes, eq. (1): ``floor(k / (NumKeyTimes - 1) * (NumPoints - 1) + 0.5)``."""
     if num_keytimes < 2:
-        raise InvalidInputError(f"a motion needs at least 2 keytimes (first and last sample), got {num_keytimes}")
+        raise InvalidInputError(
+            f"a motion needs at least 2 keytimes (first and last sample), got {num_keytimes}"
+        )
     if num_points < num_keytimes:
         raise InvalidInputError(
             f"num_points={num_points} is too small for {num_keytimes} keytimes; use num_points >= {num_keytimes}"

@@ -274,7 +274,9 @@ def _check_adverbs(adverbs: ArrayLike, count: int) -> FloatArray:
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
         i, k = (int(v) for v in bad[0])
-        raise InvalidInputError(f"adverbs[{i}, {k}] (example {i}) is {values[i, k]!r}; adverbs must be finite")
+        raise InvalidInputError(
+            f"adverbs[{i}, {k}] (example {i}) is {values[i, k]!r}; adverbs must be finite"
+        )
     return values
 
 
@@ -287,7 +289,12 @@ def _choice(value: object, valid: Sequence[str], field: str) -> str:
 def _positive(value: object, field: str, allow_none: bool = False) -> float | None:
     if value is None and allow_none:
         return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
         raise InvalidInputError(f"{field} must be a finite number > 0, got {value!r}")
     return float(value)
 
@@ -350,7 +357,14 @@ class Verb:
         self.robot = robot
         self.robot_name = robot_name
         self._hull = _Hull(self.points)
-        for array in (self.coefficients, self.points, self.widths, self.center, self.scale, self.aligned_examples):
+        for array in (
+            self.coefficients,
+            self.points,
+            self.widths,
+            self.center,
+            self.scale,
+            self.aligned_examples,
+        ):
             array.setflags(write=False)
 
     # -------------------------------------------------------------------------------- sizes
@@ -410,7 +424,14 @@ class Verb:
         names the frames whose origins make the centroid (default: the examples' joints). Instead of
         segmenting, ``keytimes`` may give each example's keytime instants (s from its start, first
         and last sample included). ``joint_names`` names the columns of examples given as
-        (times, positions) pairs (default: the robot's joints).
+        (times, positions) pairs (default: the robot's joints). ``num_points`` is NumPoints.
+
+        ``width``: the Gaussian's width, or the B-spline's support radius, in scaled adverb units
+        (default: from the data, see the module notes). ``smoothing`` is added to the diagonal of
+        D (both modes; SciPy's ``smoothing`` in augmented mode): 0 interpolates the examples
+        exactly, > 0 trades that for robustness to noisy examples. ``segmentation`` sets the peak
+        finder (:class:`~kinesynth.synthesis.segmentation.SegmentationSettings`).
+        Dropped examples are listed in ``verb.report`` and announced by a ``KinesynthWarning``.
         """
         mode = _choice(mode, MODES, "mode")
         kernel = _choice(kernel, KERNELS, "kernel")
@@ -421,9 +442,13 @@ class Verb:
             raise InvalidInputError(f"smoothing must be a number >= 0, got {smoothing!r}")
         settings = SegmentationSettings() if segmentation is None else segmentation
         if not isinstance(settings, SegmentationSettings):
-            raise InvalidInputError(f"segmentation must be a SegmentationSettings, got {type(settings).__name__}")
+            raise InvalidInputError(
+                f"segmentation must be a SegmentationSettings, got {type(settings).__name__}"
+            )
         if robot is not None and not isinstance(robot, Robot):
-            raise InvalidInputError(f"robot must be a kinesynth Robot (ks.load_robot), got {type(robot).__name__}")
+            raise InvalidInputError(
+                f"robot must be a kinesynth Robot (ks.load_robot), got {type(robot).__name__}"
+            )
         trajs = _check_examples(examples, joint_names, robot)
         values = _check_adverbs(adverbs, len(trajs))
         names = trajs[0].joint_names
@@ -509,7 +534,9 @@ class Verb:
     ) -> list[FloatArray]:
         if given is not None:
             if len(given) != len(trajs):
-                raise InvalidInputError(f"keytimes must give one list per example ({len(trajs)}), got {len(given)}")
+                raise InvalidInputError(
+                    f"keytimes must give one list per example ({len(trajs)}), got {len(given)}"
+                )
             out = []
             for i, (times, traj) in enumerate(zip(given, trajs, strict=True)):
                 k = np.asarray(times, dtype=float)
@@ -542,10 +569,14 @@ class Verb:
             if scale == "range":
                 spread = np.ptp(adverbs, axis=0)
                 return np.where(spread > 0, spread, 1.0)
-            raise InvalidInputError(f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}")
+            raise InvalidInputError(
+                f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}"
+            )
         values = np.asarray(scale, dtype=float)
         if values.shape != (dims,) or not np.all(np.isfinite(values) & (values > 0)):
-            raise InvalidInputError(f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}")
+            raise InvalidInputError(
+                f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}"
+            )
         return values
 
     @staticmethod
@@ -602,7 +633,9 @@ class Verb:
         # (eq. 6) and the minimum-norm one when there are fewer examples than adverbs + 1
         linear = np.linalg.pinv(design) @ rhs
         residual = rhs - design @ linear  # B̄[tt] of eq. (10)
-        gram = kernel_values(kernel, _distances(points, points), widths) + smoothing * np.eye(count)  # D, eq. (11)
+        gram = kernel_values(kernel, _distances(points, points), widths) + smoothing * np.eye(
+            count
+        )  # D, eq. (11)
         radial = cls._solve(gram, residual, "radial-basis (D)")  # r[tt] of eq. (12)
         return np.vstack([linear, radial])
 
@@ -628,7 +661,12 @@ class Verb:
             # without a LAPACK solve over thousands of right-hand sides.
             epsilon = 1.0 / widths[0] if kernel == "gaussian" else 1.0
             cardinal = RBFInterpolator(
-                points, np.eye(count), kernel=_SCIPY_KERNELS[kernel], epsilon=epsilon, degree=1, smoothing=smoothing
+                points,
+                np.eye(count),
+                kernel=_SCIPY_KERNELS[kernel],
+                epsilon=epsilon,
+                degree=1,
+                smoothing=smoothing,
             )
             weights = cls._from_scipy(cardinal, count, dims)
             if weights is not None:
@@ -713,8 +751,7 @@ class Verb:
             warnings.warn(
                 f"verb {self.name!r} was fitted on a single example (example {self.report.kept[0]}, "
                 f"{self.num_keytimes} keytimes); it cannot generalise: every adverb value gives that "
-                f"example's motion. Dropped: "
-                + "; ".join(f"example {i}" for i, _ in self.report.dropped),
+                f"example's motion. Dropped: " + "; ".join(f"example {i}" for i, _ in self.report.dropped),
                 KinesynthWarning,
                 stacklevel=3,
             )
@@ -750,12 +787,14 @@ class Verb:
     def evaluate(self, adverbs: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Eq. (15) at adverb points (M, A) or (A,): the keytime-aligned motions (M, NumPoints, n) and
         their keytime instants (M, NumKeyTimes) in seconds. No warning, no resampling."""
-        values = np.asarray(adverbs, dtype=float)
-        values = self._check_query(values, batch=values.ndim == 2 or (values.ndim == 1 and self.num_adverbs == 1))
+        dims = np.ndim(adverbs)
+        values = self._check_query(adverbs, batch=dims == 2 or (dims == 1 and self.num_adverbs == 1))
         rows = self._rows(values)
         count, joints = self.num_points, len(self.joint_names)
         aligned = rows[:, : count * joints].reshape(len(values), count, joints)
-        instants = np.concatenate([np.zeros((len(values), 1)), np.cumsum(np.exp(rows[:, count * joints :]), axis=1)], axis=1)
+        instants = np.concatenate(
+            [np.zeros((len(values), 1)), np.cumsum(np.exp(rows[:, count * joints :]), axis=1)], axis=1
+        )
         return aligned, instants
 
     def _rows(self, values: FloatArray) -> FloatArray:
@@ -836,7 +875,16 @@ class Verb:
         full = np.tile(robot.posture("neutral"), (motion.n_samples, 1))
         full[:, columns] = motion.positions
         if project_trajectory is not None:
-            result = project_trajectory(robot, Trajectory(motion.times, full, robot.joint_names), margin=PROJECTION_MARGIN)
+            result = project_trajectory(
+                robot, Trajectory(motion.times, full, robot.joint_names), margin=PROJECTION_MARGIN
+            )
+            status = getattr(result, "status", "solved")
+            if status != "solved":
+                warnings.warn(
+                    f"verb {self.name!r}: the trajectory projection ended with status {status!r}",
+                    KinesynthWarning,
+                    stacklevel=3,
+                )
             projected = result.trajectory.select(robot.joint_names).positions
             return Trajectory(result.trajectory.times, projected[:, columns], self.joint_names)
         results = [project_posture(robot, q, margin=PROJECTION_MARGIN) for q in full]
@@ -906,7 +954,11 @@ class Verb:
             meta = json.loads(str(arrays["meta"]))
         except json.JSONDecodeError as err:
             raise VerbFileError(f"{file}: header is not valid JSON: {err}") from None
-        if not isinstance(meta, dict) or meta.get("format") != FILE_FORMAT or meta.get("version") != FILE_VERSION:
+        if (
+            not isinstance(meta, dict)
+            or meta.get("format") != FILE_FORMAT
+            or meta.get("version") != FILE_VERSION
+        ):
             raise VerbFileError(f"{file}: not a {FILE_FORMAT} version {FILE_VERSION} file")
         try:
             report_meta = meta["report"]
@@ -942,7 +994,10 @@ class Verb:
         except (KeyError, TypeError, ValueError, InvalidInputError) as err:
             raise VerbFileError(f"{file}: invalid verb file: {err}") from None
         count = verb.num_examples
-        expected = (verb.num_adverbs + 1 + count, verb.num_points * len(verb.joint_names) + verb.num_keytimes - 1)
+        expected = (
+            verb.num_adverbs + 1 + count,
+            verb.num_points * len(verb.joint_names) + verb.num_keytimes - 1,
+        )
         if verb.coefficients.shape != expected or verb.points.shape != (count, verb.num_adverbs):
             raise VerbFileError(f"{file}: inconsistent array shapes (coefficients {verb.coefficients.shape})")
         return verb

@@ -1,0 +1,322 @@
+"""Trajectory projection: the closest feasible trajectory to a given one, all samples in one sparse QP.
+
+    minimise   ½ Σ_t ‖x_t − x_t^in‖²_W + ½ λ Σ_t ‖Δ²(x − x^in)_t‖² + ρ Σ s + ½ μ ‖s‖²
+    subject to lower ≤ x_t ≤ upper,
+               |x_{t+1} − x_t| ≤ v_max (t_{t+1} − t_t)                (never faster than the input was),
+               d_k,t + n_k,tᵀ(J_p2 − J_p1)(x_t − x_t^k) + s_k,t ≥ margin   for pairs near at sample t,
+
+linearised at x^k and iterated (SQP) until every sample verifies against coal's true distances. The
+collision rows are elastic (slacks s ≥ 0, priced far above any motion) so that every QP is feasible;
+the verification, not the QP, decides. Smoothness acts on the correction x − x^in only, so a feasible
+input comes back unchanged. All matrices are banded over time: the cost grows linearly with the number
+of samples. The base of a floating-base robot is held at ``base_pose``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from kinesynth.errors import InfeasibleError, InvalidInputError
+from kinesynth.robots.model import Robot
+from kinesynth.solvers import posture
+from kinesynth.solvers.qp import OSQP_SETTINGS
+from kinesynth.trajectory import Trajectory
+
+#: Price (linear, quadratic) of one metre of collision-row violation in the elastic QP.
+SLACK_PRICE = (1e2, 1e4)
+#: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
+STILL = 1e-9
+STATUS_SOLVED = "solved"
+
+
+@dataclass(frozen=True)
+class TrajectoryResult:
+    """What ``project_trajectory`` did: the verified trajectory and where the constraints bind."""
+
+    trajectory: Trajectory
+    status: str
+    iterations: int
+    min_distance: np.ndarray
+    worst_violations: tuple[str, ...]
+    active_constraints: tuple[str, ...]
+    changed_samples: int
+
+    @property
+    def success(self) -> bool:
+        return self.status == STATUS_SOLVED
+
+
+@dataclass
+class Problem:
+    """The fixed part of the projection: input, weights, bounds and the per-sample request."""
+
+    robot: Robot
+    times: np.ndarray
+    reference: np.ndarray
+    weights: np.ndarray
+    smoothness: float
+    step_bound: np.ndarray
+    request: posture.Request
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.reference.shape
+
+
+def joint_columns(robot: Robot, traj: Trajectory) -> np.ndarray:
+    """Positions of the trajectory's joints in the robot's postures (all joints are required)."""
+    missing = sorted(set(robot.joint_names) - set(traj.joint_names))
+    if missing:
+        raise InvalidInputError(
+            f"trajectory lacks joints {missing[:5]} of robot {robot.name!r}; it must name all {robot.nq} joints"
+        )
+    unknown = sorted(set(traj.joint_names) - set(robot.joint_names))
+    if unknown:
+        raise InvalidInputError(
+            f"trajectory names joints {unknown[:5]} that robot {robot.name!r} does not have"
+        )
+    return np.array([traj.joint_names.index(name) for name in robot.joint_names])
+
+
+def make_problem(
+    robot: Robot,
+    traj: Trajectory,
+    margin: float,
+    smoothness: float,
+    weights: np.ndarray | None,
+    base_pose: np.ndarray | None,
+) -> Problem:
+    if traj.n_samples < 2:
+        raise InvalidInputError("project_trajectory needs a trajectory of at least 2 samples")
+    if not (np.isfinite(smoothness) and smoothness >= 0):
+        raise InvalidInputError(f"smoothness must be a finite weight >= 0, got {smoothness}")
+    positions = traj.positions[:, joint_columns(robot, traj)]
+    clipped = np.clip(positions, robot.lower, robot.upper)
+    steps = np.abs(np.diff(clipped, axis=0))
+    allowed = robot.velocity_limit * np.diff(traj.times)[:, None]
+    request, _ = posture.make_request(
+        robot, clipped[0], None, margin, (), False, weights, base_pose, "osqp", 1, 0.0
+    )
+    return Problem(
+        robot,
+        traj.times.copy(),
+        clipped,
+        request.weights,
+        float(smoothness),
+        np.maximum(allowed, steps),
+        request,
+    )
+
+
+def evaluate_samples(
+    problem: Problem, positions: np.ndarray, previous: list | None, moved: np.ndarray
+) -> list[posture.Evaluation]:
+    """Per-sample evaluations; samples that did not move reuse the previous ones."""
+    robot, request = problem.robot, problem.request
+    out = []
+    for t, q in enumerate(positions):
+        if previous is not None and not moved[t]:
+            out.append(previous[t])
+        else:
+            out.append(
+                posture.evaluate(request, robot.to_configuration(q, posture.base_of(request, request.target)))
+            )
+    return out
+
+
+def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
+    """Finite differences over time (``order`` 1 or 2) of a (samples,) signal."""
+    return (
+        sp.diags([1.0, -1.0], [0, 1], shape=(samples - 1, samples))
+        if order == 1
+        else sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(samples - 2, samples))
+    )
+
+
+def collision_block(
+    problem: Problem, evaluations: list[posture.Evaluation]
+) -> tuple[sp.csr_matrix, np.ndarray, list]:
+    """Stacked linearised collision rows of every sample (block diagonal over time)."""
+    T, n = problem.shape
+    columns = posture.variable_columns(problem.request)
+    blocks, lowers, names = [], [], []
+    for t, evaluation in enumerate(evaluations):
+        rows, lower, row_names = posture.collision_rows(
+            problem.request, evaluation, columns, posture.MAX_STEP
+        )
+        if len(rows):
+            block = sp.csr_matrix(rows)
+            blocks.append(
+                sp.hstack(
+                    [sp.csr_matrix((len(rows), t * n)), block, sp.csr_matrix((len(rows), (T - t - 1) * n))]
+                )
+            )
+            lowers.append(lower)
+            names += [f"sample {t}: {name}" for name in row_names]
+    if not blocks:
+        return sp.csr_matrix((0, T * n)), np.zeros(0), []
+    return sp.vstack(blocks).tocsr(), np.concatenate(lowers), names
+
+
+def build_qp(problem: Problem, positions: np.ndarray, evaluations: list[posture.Evaluation], radius: float):
+    """The sparse elastic QP in [δ (T·n), s (K)] around ``positions``, steps within ``radius``."""
+    T, n = problem.shape
+    robot = problem.robot
+    eye_n = sp.identity(n, format="csc")
+    closeness = sp.kron(sp.identity(T), sp.diags(problem.weights))
+    second = sp.kron(difference_matrix(T, 2), eye_n) if T > 2 else sp.csc_matrix((0, T * n))
+    first = sp.kron(difference_matrix(T, 1), eye_n)
+    offset = (positions - problem.reference).ravel()
+    P_x = closeness + problem.smoothness * (second.T @ second)
+    q_x = P_x @ offset
+    C, c_lower, c_names = collision_block(problem, evaluations)
+    K = C.shape[0]
+    P = sp.block_diag([P_x, SLACK_PRICE[1] * sp.identity(K)], format="csc")
+    q = np.concatenate([q_x, np.full(K, SLACK_PRICE[0])])
+    velocity = first @ positions.ravel()
+    bound = problem.step_bound.ravel()
+    A = sp.vstack(
+        [
+            sp.hstack([sp.identity(T * n), sp.csr_matrix((T * n, K))]),
+            sp.hstack([first, sp.csr_matrix((first.shape[0], K))]),
+            sp.hstack([C, sp.identity(K)]),
+            sp.hstack([sp.csr_matrix((K, T * n)), sp.identity(K)]),
+        ],
+        format="csc",
+    )
+    flat = positions.ravel()
+    lower = np.concatenate([np.tile(robot.lower, T) - flat, -bound - velocity, c_lower, np.zeros(K)])
+    upper = np.concatenate(
+        [np.tile(robot.upper, T) - flat, bound - velocity, np.full(K, np.inf), np.full(K, np.inf)]
+    )
+    names = (
+        [f"sample {t}: joint_limit:{j}" for t in range(T) for j in robot.joint_names]
+        + [f"sample {t}: velocity:{j}" for t in range(T - 1) for j in robot.joint_names]
+        + c_names
+    )
+    return P, q, A, lower, upper, names, K
+
+
+def solve(
+    problem: Problem, positions: np.ndarray, evaluations: list, radius: float
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """One SQP step: the correction δ (T, n) and the names of the rows it leaves active."""
+    P, q, A, lower, upper, names, _ = build_qp(problem, positions, evaluations, radius)
+    solver = osqp.OSQP()
+    solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **OSQP_SETTINGS)
+    result = solver.solve(raise_error=False)
+    if result.info.status_val not in (1, 2):
+        raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")
+    T, n = problem.shape
+    delta = result.x[: T * n].reshape(T, n)
+    values = A @ result.x
+    active = np.flatnonzero(
+        (np.abs(result.y[: len(names)]) > 1e-9)
+        & (
+            (np.abs(values[: len(names)] - lower[: len(names)]) < 1e-6)
+            | (np.abs(values[: len(names)] - upper[: len(names)]) < 1e-6)
+        )
+    )
+    return delta, tuple(names[i] for i in active)
+
+
+def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[str]:
+    """Every violated limit, velocity bound and distance, by sample."""
+    robot = problem.robot
+    found = [f"sample {t}: {v}" for t, e in enumerate(evaluations) for v in e.violations]
+    over = np.argwhere(np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + 1e-6) + 1e-12)
+    found += [f"sample {t}: velocity:{robot.joint_names[j]}" for t, j in over]
+    return found
+
+
+def total_violation(problem: Problem, evaluations: list[posture.Evaluation]) -> float:
+    return sum(posture.violation(problem.request, evaluation) for evaluation in evaluations)
+
+
+def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
+    """Trust-region SQP over all samples from the (clipped) input; accepts steps that lower the violation."""
+    robot = problem.robot
+    positions = problem.reference.copy()
+    evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
+    violations = verify(problem, positions, evaluations)
+    active: tuple[str, ...] = ()
+    iteration, radius = 0, posture.MAX_STEP
+    while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
+        iteration += 1
+        delta, step_active = solve(problem, positions, evaluations, radius)
+        moved = np.abs(delta).max(axis=1) > STILL
+        candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
+        candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved)
+        candidate_violations = verify(problem, candidate, candidate_evaluations)
+        better = total_violation(problem, candidate_evaluations) < total_violation(problem, evaluations)
+        if not candidate_violations or better:
+            positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
+            active = step_active
+            radius = min(2 * radius, posture.MAX_STEP)
+        else:  # the linearisation was too optimistic: a smaller trust region
+            radius *= 0.5
+    return positions, evaluations, violations, active, iteration
+
+
+def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
+    """Fallback: project each sample starting from the previous projected one (a continuation, so the
+    path stays continuous and never tunnels through the body)."""
+    robot, request = problem.robot, problem.request
+    options = {"margin": request.margin, "weights": request.weights}
+    base = posture.base_of(request, request.target)
+    if base is not None:
+        options["base_pose"] = base
+    previous = posture.project_posture(robot, problem.reference[0], **options).q
+    positions = [previous]
+    for q in problem.reference[1:]:
+        previous = posture.project_posture(robot, q, start=previous, **options).q
+        positions.append(previous)
+    positions = np.array(positions)
+    evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
+    return positions, evaluations, verify(problem, positions, evaluations)
+
+
+def project_trajectory(
+    robot: Robot,
+    traj: Trajectory,
+    margin: float = 0.01,
+    *,
+    smoothness: float = 10.0,
+    weights: np.ndarray | None = None,
+    base_pose: np.ndarray | None = None,
+    max_iterations: int = 30,
+) -> TrajectoryResult:
+    """Closest trajectory to ``traj`` (same times) within limits, velocity bounds and collision margins.
+
+    One sparse QP over all samples, iterated; when that stalls (deep penetrations, faces sliding on
+    faces), each sample is projected in turn from the previous one. Every returned sample is verified
+    against the true limits, the velocity bounds and coal's distances; ``InfeasibleError`` (naming the
+    samples and constraints still violated) when neither reaches that.
+    """
+    problem = make_problem(robot, traj, margin, smoothness, weights, base_pose)
+    positions, evaluations, violations, active, iteration = sqp(problem, max_iterations)
+    if violations:
+        positions, evaluations, violations = sample_by_sample(problem)
+        active = ()
+    if violations:
+        raise InfeasibleError(
+            f"robot {robot.name!r}: trajectory still infeasible after {iteration} iterations: "
+            f"{', '.join(violations[:6])}{' ...' if len(violations) > 6 else ''}",
+            tuple(violations),
+        )
+    output = Trajectory(traj.times, positions, robot.joint_names)
+    original = traj.positions[:, joint_columns(robot, traj)]
+    changed = int((np.abs(positions - original).max(axis=1) > STILL).sum())
+    return TrajectoryResult(
+        trajectory=output,
+        status=STATUS_SOLVED,
+        iterations=iteration,
+        min_distance=np.array([e.distances.min_distance for e in evaluations]),
+        worst_violations=(),
+        active_constraints=active,
+        changed_samples=changed,
+    )

@@ -1,0 +1,108 @@
+"""Trajectory projection: a path through self-collision comes out collision-free, the rest unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import kinesynth as ks
+from kinesynth.solvers.posture import DISTANCE_TOLERANCE
+
+MARGIN = 0.01
+
+
+def sweep(robot: ks.Robot, start: str, changes: dict[str, float], samples: int = 150) -> ks.Trajectory:
+    """Rest at the start, a swing through the body and back in the middle second, rest again (3 s)."""
+    a = robot.posture(start)
+    middle = a.copy()
+    for joint, value in changes.items():
+        middle[robot.joint_index(joint)] = value
+    keyframes = [a, a, middle, a, a]
+    motion = ks.KeyframeMotion([0.0, 1.0, 1.5, 2.0, 3.0], keyframes, robot.joint_names, "minimum_jerk")
+    return motion.sample((samples - 1) / 3.0)
+
+
+def exact_distances(robot: ks.Robot, traj: ks.Trajectory) -> np.ndarray:
+    return np.array([robot.collision_distances(q).distance for q in traj.positions])
+
+
+CASES = [
+    ("isac_arm", "rest", {"right_shoulder_roll": 0.35, "right_elbow": 2.0, "right_shoulder_yaw": 1.0}),
+    (
+        "talos",
+        "standing",
+        {
+            "arm_left_1_joint": -0.06,
+            "arm_left_2_joint": 0.13,
+            "arm_left_3_joint": -1.6,
+            "arm_left_4_joint": -1.6,
+        },
+    ),
+]
+
+
+@pytest.mark.parametrize(("name", "start", "changes"), CASES)
+def test_path_through_self_collision_comes_out_collision_free(name: str, start: str, changes: dict) -> None:
+    robot = ks.load_robot(name)
+    traj = sweep(robot, start, changes)
+    before = exact_distances(robot, traj)
+    required = robot.pair_margins(MARGIN) - DISTANCE_TOLERANCE
+    colliding = np.flatnonzero((before < required).any(axis=1))
+    assert len(colliding) > 10, "the test path must go through the body"
+    result = ks.project_trajectory(robot, traj, margin=MARGIN)
+    out = result.trajectory
+    after = exact_distances(robot, out)
+    assert np.all(after >= required), after.min()
+    assert np.all(out.positions >= robot.lower) and np.all(out.positions <= robot.upper)
+    steps = np.abs(np.diff(out.positions, axis=0))
+    allowed = np.maximum(
+        robot.velocity_limit * np.diff(out.times)[:, None], np.abs(np.diff(traj.positions, axis=0))
+    )
+    assert np.all(steps <= allowed * (1 + 1e-6) + 1e-12)
+    # Close to the input elsewhere: samples well away from the collisions barely move.
+    far = np.array([np.abs(colliding - t).min() > 25 for t in range(traj.n_samples)])
+    deviation = np.abs(out.positions - traj.positions).max(axis=1)
+    assert far.any() and deviation[far].max() < 1e-3, deviation[far].max()
+    assert deviation[colliding].max() > 1e-2  # and it did move where it had to
+    assert result.changed_samples >= len(colliding)
+    assert result.min_distance.shape == (traj.n_samples,)
+
+
+def test_feasible_trajectory_comes_back_unchanged() -> None:
+    robot = ks.load_robot("isac_arm")
+    traj = sweep(robot, "rest", {"right_shoulder_pitch": 1.0, "right_elbow": 0.8})
+    result = ks.project_trajectory(robot, traj, margin=MARGIN)
+    assert result.iterations == 0 and result.changed_samples == 0
+    np.testing.assert_array_equal(result.trajectory.positions, traj.positions)
+
+
+def test_limits_are_enforced_on_every_sample() -> None:
+    robot = ks.load_robot("isac_arm")
+    traj = sweep(robot, "rest", {"right_elbow": 3.0, "right_wrist_pitch": -2.0}, samples=60)
+    assert np.any(traj.positions > robot.upper) or np.any(traj.positions < robot.lower)
+    result = ks.project_trajectory(robot, traj, margin=MARGIN)
+    positions = result.trajectory.positions
+    assert np.all(positions <= robot.upper) and np.all(positions >= robot.lower)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda r: ks.Trajectory([0.0], [r.posture("rest")], r.joint_names), "at least 2 samples"),
+        (
+            lambda r: ks.Trajectory([0.0, 1.0], np.zeros((2, 2)), ["right_elbow", "right_wrist_yaw"]),
+            "lacks joints",
+        ),
+    ],
+)
+def test_bad_trajectories_are_named(make, match: str) -> None:
+    robot = ks.load_robot("isac_arm")
+    with pytest.raises(ks.InvalidInputError, match=match):
+        ks.project_trajectory(robot, make(robot))
+
+
+def test_negative_smoothness_is_rejected() -> None:
+    robot = ks.load_robot("isac_arm")
+    traj = sweep(robot, "rest", {"right_elbow": 1.0}, samples=10)
+    with pytest.raises(ks.InvalidInputError, match="smoothness"):
+        ks.project_trajectory(robot, traj, smoothness=-1.0)
