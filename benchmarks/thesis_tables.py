@@ -99,13 +99,13 @@ def thesis_row(verb: str, row: np.ndarray) -> str:
 
 def kept_table(verb: Verb, name: str) -> None:
     print(f"Examples ({TITLES[name]}): kept {len(verb.report.kept)} of {len(verb.report.keytime_counts)}\n")
-    print("| example | adverbs (Appendix A) | keytimes | kept | reason |")
-    print("|---:|---|---:|---|---|")
+    print("| example (index) | adverbs (Appendix A) | keytimes | kept | reason |")
+    print("|---|---|---:|---|---|")
     reasons = dict(verb.report.dropped)
     for i, count in enumerate(verb.report.keytime_counts):
         kept = i in verb.report.kept
         print(
-            f"| {i + 1} | {thesis_row(name, APPENDIX_A[name][i])} | {count} | {'yes' if kept else 'no'} | "
+            f"| Ex{i + 1} ({i}) | {thesis_row(name, APPENDIX_A[name][i])} | {count} | {'yes' if kept else 'no'} | "
             f"{'' if kept else reasons[i]} |"
         )
     print()

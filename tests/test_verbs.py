@@ -14,6 +14,7 @@ import pytest
 from scipy.interpolate import RBFInterpolator
 
 from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
+from kinesynth.synthesis import verbs as verbs_module
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
 from kinesynth.synthesis.segmentation import (
     ChainKinematics,
@@ -33,7 +34,8 @@ def _has(module: str) -> bool:
         return False
 
 
-HAS_PROJECTION = _has("kinesynth.solvers.trajectory") or _has("kinesynth.solvers.posture")
+HAS_TRAJECTORY_PROJECTION = _has("kinesynth.solvers.trajectory")
+HAS_POSTURE_PROJECTION = _has("kinesynth.solvers.posture")
 
 
 @pytest.fixture(scope="module")
@@ -386,26 +388,52 @@ def test_load_rejects_other_files(tmp_path) -> None:
 
 
 # ----------------------------------------------------------------------------------------- projection
-@pytest.mark.skipif(HAS_PROJECTION, reason="the projection exists: covered by the test below")
-def test_project_without_a_projection_says_so(teacher: Demonstrator, reach) -> None:
+def test_project_without_a_projection_says_so(teacher: Demonstrator, reach, monkeypatch) -> None:
+    """As when neither kinesynth.solvers.trajectory nor kinesynth.solvers.posture is installed."""
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    with pytest.raises(KinesynthError, match="project=False"):
+    monkeypatch.setattr(verbs_module, "_optional_attr", lambda module, name: None)
+    with pytest.raises(KinesynthError, match=r"projection is unavailable.*project=False"):
         verb.generate(adverbs.mean(axis=0), 100.0)
 
 
-@pytest.mark.skipif(not HAS_PROJECTION, reason="kinesynth.solvers projection not available yet")
-def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
-    examples, adverbs = reach
-    robot = teacher.robot
-    verb = quiet_fit(examples, adverbs, robot=robot)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", KinesynthWarning)
-        query = adverbs[2] + np.array([0.0, 0.3, 0.0])  # 0.3 m above the highest example: infeasible
-        raw = verb.generate(query, 20.0, project=False)
-        motion = verb.generate(query, 20.0, project=True)
+def infeasible_query(adverbs: np.ndarray) -> np.ndarray:
+    return adverbs[2] + np.array([0.0, 0.3, 0.0])  # 0.3 m above the highest example: out of the limits
+
+
+def check_feasible(robot, raw: Trajectory, motion: Trajectory) -> None:
     assert not np.all((raw.positions >= robot.lower) & (raw.positions <= robot.upper))
     np.testing.assert_array_equal(motion.times, raw.times)
     q = motion.positions
     assert np.all(q >= robot.lower - 1e-6) and np.all(q <= robot.upper + 1e-6)
     assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
+
+
+@pytest.mark.skipif(not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory not available yet")
+def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KinesynthWarning)
+        raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)
+        motion = verb.generate(infeasible_query(adverbs), 20.0, project=True)
+    check_feasible(teacher.robot, raw, motion)
+
+
+@pytest.mark.skipif(not HAS_POSTURE_PROJECTION, reason="kinesynth.solvers.posture not available yet")
+def test_posture_projection_per_sample_without_trajectory_projection(
+    teacher: Demonstrator, reach, monkeypatch
+) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
+    real = verbs_module._optional_attr
+    monkeypatch.setattr(
+        verbs_module,
+        "_optional_attr",
+        lambda module, name: None if module.endswith(".trajectory") else real(module, name),
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KinesynthWarning)
+        raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)
+        motion = verb.generate(infeasible_query(adverbs), 20.0, project=True)
+    check_feasible(teacher.robot, raw, motion)

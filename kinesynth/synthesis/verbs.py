@@ -45,7 +45,9 @@ Kernels (``kernel=``), functions of the distance ``d`` between scaled adverb poi
     ``"bspline"``: Rose et al. 1998, a cubic B-spline dilated per example so that its support is
     twice the distance from that example to its nearest other example (value 1 at the example, 1/4
     at its nearest neighbour, 0 beyond twice that distance).
-    ``"thin_plate"``: ``d^2 log d``.
+    ``"thin_plate"``: ``d^2 log d``. It is only conditionally positive definite (its D has a zero
+    diagonal), so the thesis' two-step solve is well defined but can swing far from the examples
+    between and beyond them; the augmented form (``mode="augmented"``) is the well-posed one.
 """
 
 from __future__ import annotations
