@@ -242,10 +242,11 @@ def placo_margin(robot: ks.Robot) -> tuple[float, str | None]:
         return MARGIN, None
     smallest = float(robot.pair_margins(MARGIN).min())
     close = int(np.sum(robot.pair_margins(MARGIN) < MARGIN))
+    ours = f"{MARGIN * 1e3:g} mm"
     return smallest, (
-        f"{robot.name}: PlaCo's margin is {smallest * 1e3:.2f} mm, not {MARGIN * 1e3:g} mm: with {MARGIN * 1e3:g} mm "
-        f"its hard self-collision QP is infeasible at the standing posture ({probe.error.split(':')[0]}), where "
-        f"{close} pairs sit closer than {MARGIN * 1e3:g} mm by design (ours caps those pairs' margins at their "
+        f"{robot.name}: PlaCo's margin is {smallest * 1e3:.2f} mm, not {ours}: with {ours} its hard "
+        f"self-collision QP is infeasible at the standing posture ({probe.error.split(':')[0]}), where "
+        f"{close} pairs sit closer than {ours} by design (ours caps those pairs' margins at their "
         "standing clearance; PlaCo has one margin for all pairs)"
     )
 
@@ -318,9 +319,12 @@ def markdown(rows: Sequence[Row]) -> str:
         kinds = Counter(o.failure for o in row.outcomes if o.failure is not None)
         why = ", ".join(f"{reason} {count}" for reason, count in sorted(reasons.items())) or "—"
         if reasons["limits"]:
-            worst = max(o.limit_excess for o in row.outcomes if "limits" in o.failed)
+            over = [o for o in row.outcomes if "limits" in o.failed]
+            worst = max(o.limit_excess for o in over)
+            alone = sum(o.failed == ("limits",) for o in over)
             why = why.replace(
-                f"limits {reasons['limits']}", f"limits {reasons['limits']} (worst {worst:.1e} over)"
+                f"limits {reasons['limits']}",
+                f"limits {reasons['limits']} (worst {worst:.1e} over; {alone} fail nothing else)",
             )
         if reasons["collision"]:
             worst = max(o.shortfall for o in row.outcomes if "collision" in o.failed)
@@ -331,8 +335,8 @@ def markdown(rows: Sequence[Row]) -> str:
         if kinds:
             why += " (" + ", ".join(f"{kind} ×{count}" for kind, count in kinds.most_common()) + ")"
         lines.append(
-            f"| {row.robot} | {row.request_set} | {row.method} | {n} | {cell(times, 50)} | {cell(times, 95)} | "
-            f"{verified:.1f} | {failures} | {iterations:g} | {ratio} | {why} |"
+            f"| {row.robot} | {row.request_set} | {row.method} | {n} | {cell(times, 50)} | "
+            f"{cell(times, 95)} | {verified:.1f} | {failures} | {iterations:g} | {ratio} | {why} |"
         )
     return "\n".join(lines)
 
@@ -388,7 +392,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     print(markdown(rows))
     print(
-        "\nratio: PlaCo's median over the same requests divided by the method's median (> 1: faster than PlaCo)."
+        "\nratio: PlaCo's median over the same requests divided by the method's median "
+        "(> 1: faster than PlaCo)."
     )
     print(
         "failures: calls that raised (ours: InfeasibleError, or another exception named in the last column; "

@@ -492,6 +492,8 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
                 request, evaluation, STATUS_SOLVED, iteration, active_rows(qp, solution), requested
             )
         candidate = evaluate(request, step(request, evaluation.configuration, solution.x))
+        if feasible and candidate.violations:
+            candidate = corrected(request, candidate, radius)
         if accept(request, evaluation, candidate):
             evaluation, active = candidate, active_rows(qp, solution)
             if length >= 0.99 * radius and not rejected_last:  # binding twice in a row: grow
@@ -508,6 +510,15 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
             request, evaluation, STATUS_MAX_ITERATIONS, request.max_iterations, active, requested
         )
     return infeasible(request, evaluation, solution, request.max_iterations, requested)
+
+
+def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluation:
+    """Second-order correction: one restoration step from a candidate that the curvature of the
+    constraints (a fixed frame's rotation, a distance) pushed just outside the feasible set."""
+    solution, _ = solve_step(request, candidate, radius)
+    if solution.status != SOLVED:
+        return candidate
+    return evaluate(request, step(request, candidate.configuration, solution.x))
 
 
 def settled(request: Request, evaluation: Evaluation, solution: QPSolution) -> bool:

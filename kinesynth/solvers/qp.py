@@ -7,6 +7,7 @@ can be solved through cvxpy (Clarabel) as a readable reference.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,7 +172,14 @@ def solve_cvxpy(qp: QP) -> QPSolution:
     upper_rows = np.flatnonzero(np.isfinite(qp.upper))
     constraints = [qp.A[lower_rows] @ x >= qp.lower[lower_rows], qp.A[upper_rows] @ x <= qp.upper[upper_rows]]
     problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(x, cp.psd_wrap(P)) + qp.q @ x), constraints)
-    problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_ktratio=1e-9)
+    try:
+        with warnings.catch_warnings():  # cvxpy's accuracy chatter; the status says what happened
+            warnings.simplefilter("ignore")
+            problem.solve(
+                solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_ktratio=1e-9
+            )
+    except cp.error.SolverError:
+        return QPSolution(np.full(qp.shape[1], np.nan), np.zeros(qp.shape[0]), FAILED, 0)
     if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         y = np.zeros(qp.shape[0])
         y[lower_rows] -= constraints[0].dual_value

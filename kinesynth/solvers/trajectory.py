@@ -28,6 +28,9 @@ from kinesynth.trajectory import Trajectory
 
 #: Price (linear, quadratic) of one metre of collision-row violation in the elastic QP.
 SLACK_PRICE = (1e2, 1e4)
+#: The all-samples QP is large: a looser tolerance (polishing still refines the active set); the
+#: verification against true distances, not the QP's accuracy, decides feasibility.
+TRAJECTORY_SETTINGS = {**OSQP_SETTINGS, "eps_abs": 1e-5, "eps_rel": 1e-5}
 #: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
 STILL = 1e-9
 STATUS_SOLVED = "solved"
@@ -207,7 +210,7 @@ def solve(
     """One SQP step: the correction δ (T, n) and the names of the rows it leaves active."""
     P, q, A, lower, upper, names, _ = build_qp(problem, positions, evaluations, radius)
     solver = osqp.OSQP()
-    solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **OSQP_SETTINGS)
+    solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **TRAJECTORY_SETTINGS)
     result = solver.solve(raise_error=False)
     if result.info.status_val not in (1, 2):
         raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")

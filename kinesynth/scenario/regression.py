@@ -1,0 +1,177 @@
+"""Regression tests on generated trajectories: comparison with the golden trajectories of a scenario.
+
+The golden trajectories of ``scenarios/<name>.yaml`` are ``scenarios/golden/<name>/<trajectory>.csv``
+(``scenarios/golden/<name>/<sweep point>/<trajectory>.csv`` for a sweep), written with full precision
+(``%.17g``) by ``kinesynth check --update``. A regenerated trajectory passes when it has the golden's
+joints and samples, its sample times are within ``tolerances.time`` and, per joint, its largest
+deviation is within ``tolerances.position`` and its RMS deviation within ``tolerances.rms``.
+A golden trajectory the scenario no longer makes, or a trajectory without a golden, fails too.
+Goldens are only written by :func:`update_goldens`, and then all of a scenario's at once (written
+beside them, then swapped in).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kinesynth.errors import KinesynthError
+from kinesynth.trajectory import Trajectory
+
+__all__ = ["Comparison", "compare", "golden_folder", "update_goldens"]
+
+STATUS_OK = "ok"
+STATUS_REGRESSION = "REGRESSION"
+STATUS_UPDATED = "updated"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One trajectory against its golden: deviations in SI (rad or m, s)."""
+
+    scenario: str
+    variant: str
+    trajectory: str
+    status: str
+    samples: int | None = None
+    max_deviation: float | None = None
+    rms_deviation: float | None = None
+    time_deviation: float | None = None
+    joint: str | None = None
+    tolerance: float | None = None
+    rms_tolerance: float | None = None
+    detail: str = ""
+
+    @property
+    def failed(self) -> bool:
+        return self.status == STATUS_REGRESSION
+
+
+def golden_folder(golden_dir: Path, variant: str) -> Path:
+    return golden_dir / variant if variant else golden_dir
+
+
+def _load(path: Path) -> Trajectory:
+    return Trajectory.load(path)
+
+
+def compare(
+    scenario: str,
+    variant: str,
+    produced: dict[str, Trajectory],
+    names: list[str],
+    folder: Path,
+    tolerances: tuple[float, float, float],
+) -> list[Comparison]:
+    """Compare the trajectories ``names`` of ``produced`` with the goldens in ``folder``."""
+    position_tol, rms_tol, time_tol = tolerances
+    rows = []
+    stored = sorted(p.stem for p in folder.glob("*.csv")) if folder.is_dir() else []
+    for name in names:
+        traj = produced[name]
+        path = folder / f"{name}.csv"
+        base = {"scenario": scenario, "variant": variant, "trajectory": name, "samples": traj.n_samples}
+        if not path.is_file():
+            rows.append(
+                Comparison(**base, status=STATUS_REGRESSION, detail="no golden trajectory; run check --update to add it")
+            )
+            continue
+        try:
+            golden = _load(path)
+        except KinesynthError as err:
+            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=f"golden unreadable: {err}"))
+            continue
+        rows.append(_compare_one(base, traj, golden, position_tol, rms_tol, time_tol))
+    for name in stored:
+        if name not in names:
+            rows.append(
+                Comparison(
+                    scenario,
+                    variant,
+                    name,
+                    STATUS_REGRESSION,
+                    detail="golden trajectory no longer made by the scenario (check --update removes it)",
+                )
+            )
+    return rows
+
+
+def _compare_one(
+    base: dict, traj: Trajectory, golden: Trajectory, position_tol: float, rms_tol: float, time_tol: float
+) -> Comparison:
+    tolerance = {"tolerance": position_tol, "rms_tolerance": rms_tol}
+    if set(traj.joint_names) != set(golden.joint_names):
+        extra = sorted(set(traj.joint_names) - set(golden.joint_names))
+        gone = sorted(set(golden.joint_names) - set(traj.joint_names))
+        return Comparison(
+            **base, **tolerance, status=STATUS_REGRESSION, detail=f"joints differ: new {extra[:3]}, missing {gone[:3]}"
+        )
+    golden = golden.select(traj.joint_names)
+    detail = []
+    if traj.n_samples != golden.n_samples:
+        detail.append(f"{traj.n_samples} samples, golden has {golden.n_samples}")
+        time_deviation = None
+        lo, hi = max(traj.start_time, golden.start_time), min(traj.end_time, golden.end_time)
+        times = golden.times[(golden.times >= lo) & (golden.times <= hi)]
+        if times.size == 0 or traj.n_samples < 2:
+            return Comparison(**base, **tolerance, status=STATUS_REGRESSION, detail="; ".join(detail))
+        difference = traj.at(times) - golden.at(times)
+    else:
+        time_deviation = float(np.max(np.abs(traj.times - golden.times)))
+        if time_deviation > time_tol:
+            detail.append(f"sample times differ by {time_deviation:.3g} s (tolerance {time_tol:.3g})")
+        difference = traj.positions - golden.positions
+    absolute = np.abs(difference)
+    k, j = np.unravel_index(int(np.argmax(absolute)), absolute.shape)
+    worst = float(absolute[k, j])
+    rms = np.sqrt(np.mean(difference**2, axis=0))
+    rms_worst = float(rms.max())
+    if worst > position_tol:
+        detail.append(f"max deviation {worst:.3g} at joint {traj.joint_names[j]!r} (tolerance {position_tol:.3g})")
+    if rms_worst > rms_tol:
+        detail.append(f"RMS deviation {rms_worst:.3g} at joint {traj.joint_names[int(np.argmax(rms))]!r}")
+    return Comparison(
+        **base,
+        **tolerance,
+        status=STATUS_REGRESSION if detail else STATUS_OK,
+        max_deviation=worst,
+        rms_deviation=rms_worst,
+        time_deviation=time_deviation,
+        joint=traj.joint_names[j],
+        detail="; ".join(detail),
+    )
+
+
+def update_goldens(golden_dir: Path, runs: list[tuple[str, dict[str, Trajectory], list[str]]]) -> None:
+    """Replace every golden of a scenario by ``runs``: (variant id, trajectories, names to keep).
+
+    The new goldens are written into a folder beside ``golden_dir`` and swapped in, so a failure
+    leaves the old goldens as they were.
+    """
+    golden_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = golden_dir.parent / f".{golden_dir.name}.tmp-{uuid.uuid4().hex[:10]}"
+    old = golden_dir.parent / f".{golden_dir.name}.old-{uuid.uuid4().hex[:10]}"
+    tmp.mkdir()
+    try:
+        for variant, trajectories, names in runs:
+            folder = golden_folder(tmp, variant)
+            folder.mkdir(parents=True, exist_ok=True)
+            for name in names:
+                trajectories[name].save(folder / f"{name}.csv")
+        if golden_dir.exists():
+            os.replace(golden_dir, old)
+        os.replace(tmp, golden_dir)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+        if old.exists() and not golden_dir.exists():
+            os.replace(old, golden_dir)
+        raise
+    with contextlib.suppress(OSError):
+        shutil.rmtree(old)
