@@ -15,6 +15,7 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 from rich.console import Console
@@ -192,8 +193,95 @@ def run_robots_show(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
+def _jobs(value: str) -> int:
+    try:
+        jobs = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number >= 1, got {value!r}") from None
+    if jobs < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number >= 1, got {value!r}")
+    return jobs
+
+
+def error_console() -> Console:
+    """A rich console on stderr (progress bars, warnings, errors), PIPE_WIDTH wide off a terminal."""
+    console = Console(stderr=True)
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console.width = PIPE_WIDTH
+    return console
+
+
+def scenario_errors(handler: Handler) -> Handler:
+    """Print each problem of a ``ScenarioError`` on its own ``kinesynth: error:`` line (exit code 2)."""
+
+    def wrapped(args: argparse.Namespace, console: Console) -> int:
+        from kinesynth.scenario import ScenarioError
+
+        try:
+            return handler(args, console)
+        except ScenarioError as error:
+            for problem in error.problems:
+                print(f"{PROG}: error: {one_line(problem)}", file=sys.stderr)
+            return ERROR_EXIT
+
+    return wrapped
+
+
+def add_run_command(subparsers: argparse._SubParsersAction) -> None:
+    run = subparsers.add_parser(
+        "run",
+        help="run a scenario (YAML pipeline): trajectories, metrics.json, plots, 3-D animation page",
+        description=(
+            "Run the steps of a scenario file and write its results folder: trajectories/*.csv, "
+            "metrics.json, the plots (PNG) and animation pages (HTML) its steps ask for, and the files of "
+            "its export steps. A folder of scenarios runs them all; a scenario with a sweep runs every "
+            "point. An existing results folder is moved to DIR.previous; nothing is written when a "
+            "scenario is malformed (exit code 2)."
+        ),
+    )
+    run.add_argument("scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them")
+    run.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="results folder (default results/NAME); for a folder of scenarios, the parent of one folder each",
+    )
+    run.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)")
+    run.add_argument("--quiet", "-q", action="store_true", help="do not print the steps' warnings")
+    run.set_defaults(handler=scenario_errors(run_scenarios))
+
+
+def run_scenarios(args: argparse.Namespace, console: Console) -> int:
+    from kinesynth.scenario.batch import run_command
+
+    return run_command(args.scenario, args.out, args.jobs, console, error_console(), quiet=args.quiet)
+
+
+def add_check_command(subparsers: argparse._SubParsersAction) -> None:
+    check = subparsers.add_parser(
+        "check",
+        help="regenerate scenarios' trajectories and compare them with their golden trajectories",
+        description=(
+            "Regenerate the trajectories of a scenario (or of every scenario in a folder) and compare them "
+            "with the golden trajectories stored beside it in golden/NAME/, within the scenario's tolerances. "
+            "Prints the maximum and RMS deviation of each trajectory. Exit code 0 when all match, 1 on a "
+            "regression, 2 when a scenario is malformed or fails. Only --update writes golden trajectories."
+        ),
+    )
+    check.add_argument("scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them")
+    check.add_argument("--update", action="store_true", help="rewrite the golden trajectories from this run")
+    check.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)")
+    check.set_defaults(handler=scenario_errors(check_scenarios))
+
+
+def check_scenarios(args: argparse.Namespace, console: Console) -> int:
+    from kinesynth.scenario.batch import check_command
+
+    return check_command(args.scenario, args.update, args.jobs, console, error_console())
+
+
 #: Subcommand builders, in the order ``kinesynth --help`` lists them.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_robots_command]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_robots_command, add_run_command, add_check_command]
 
 
 # ----------------------------------------------------------------------------------------------------

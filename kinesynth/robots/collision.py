@@ -222,6 +222,8 @@ class CollisionChecker:
         # Pinocchio's distance requests warm-start GJK from the previous call on the same pair, so that
         # results would depend on what was computed before (distances by up to GJK's tolerance, witness
         # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead.
+        self.requests = list(self.geometry_data.distanceRequests)  # handles on the C++ objects
+        self.placements = list(self.geometry_data.oMg)
         self.cold_guesses = [
             (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy())
             for r in self.geometry_data.distanceRequests
@@ -229,7 +231,7 @@ class CollisionChecker:
 
     def sphere_centres(self) -> np.ndarray:
         """World centres of the bounding spheres for the current geometry placements (G, 3)."""
-        return np.array([placement.translation for placement in self.geometry_data.oMg]).reshape(-1, 3)
+        return np.array([placement.translation for placement in self.placements]).reshape(-1, 3)
 
     def distances(self, data: pin.Data, max_distance: float | None = None) -> CollisionDistances:
         """Distances for the joint placements already in ``data`` (forward kinematics done).
@@ -255,7 +257,7 @@ class CollisionChecker:
 
     def narrow_phase(self, k: int) -> coal.DistanceResult:
         """coal's distance for pair ``k``, from the same initial guess at every call."""
-        request = self.geometry_data.distanceRequests[k]
+        request = self.requests[k]
         request.cached_gjk_guess, request.cached_support_func_guess = self.cold_guesses[k]
         return pin.computeDistance(self.geometry_model, self.geometry_data, k)
 

@@ -172,7 +172,7 @@ def animation_page(
     vis["/Axes"].set_property("visible", False)
     vis[ROOT].set_transform(tf.translation_matrix(-centre))
     direction = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
-    distance = 0.62 * max(size, 0.3) / math.tan(math.radians(FIELD_OF_VIEW / 2))
+    distance = 0.9 * max(size, 0.3) / math.tan(math.radians(FIELD_OF_VIEW / 2))
     eye = direction * distance  # camera coordinates are y-up: (x, z, -y)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
 

@@ -274,7 +274,7 @@ def _fit_verb(c: _Context, loc: tuple, index: int, spec: FitVerbSpec) -> None:
             )
     for i, frame in enumerate(spec.chain or []):
         c.frame((*loc, "chain", i), frame)
-    c.define(loc, spec.name, Product("verb", index, adverbs=adverbs))
+    c.define(loc, spec.name, Product("verb", index, adverbs=adverbs, source=c.products[name].source if name else ""))
 
 
 def _generate(c: _Context, loc: tuple, index: int, spec: GenerateSpec) -> None:
@@ -284,6 +284,11 @@ def _generate(c: _Context, loc: tuple, index: int, spec: GenerateSpec) -> None:
         if expected and len(spec.adverbs) != expected:
             c.add((*loc, "adverbs"), f"verb {name!r} takes {expected} adverb(s), got {len(spec.adverbs)}")
     c.define(loc, spec.name, Product("trajectory", index))
+    if spec.truth:
+        source = c.products[name].source if name is not None else ""
+        if source and source != "teacher":
+            c.add((*loc, "truth"), "'truth' needs examples from the simulated teacher (demonstrations with 'teacher')")
+        c.define(loc, f"{spec.name}_truth", Product("trajectory", index))
 
 
 def _keyframes(c: _Context, loc: tuple, index: int, spec: KeyframesSpec) -> None:

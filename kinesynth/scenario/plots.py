@@ -28,8 +28,8 @@ from kinesynth.trajectory import Trajectory, _atomic_write
 __all__ = ["MAX_PANELS", "centroid_figure", "joints_figure", "moving_joints", "save_png"]
 
 MAX_PANELS = 16
-#: a joint that moves less than this (rad or m) over every plotted trajectory is left out by default
-STILL = 1e-4
+#: a joint that moves less than this (rad or m, about half a degree) over every plotted trajectory is left out by default
+STILL = 1e-2
 EXAMPLE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
 
 

@@ -386,6 +386,7 @@ def _generate(run: _Run, spec: GenerateSpec) -> dict[str, Any]:
         "hull_distance": float(verb.hull_distance(adverbs[None])[0]),
         "duration_s": motion.duration,
     }
+    truth = None
     matches = [i for i, row in enumerate(examples.adverbs) if np.allclose(row, adverbs, rtol=0, atol=1e-12)]
     if matches:
         example = examples.trajectories[matches[0]]
@@ -404,6 +405,8 @@ def _generate(run: _Run, spec: GenerateSpec) -> dict[str, Any]:
             "max_rad": float(rms.max()),
             "ground_truth_duration_s": truth.duration,
         }
+    if spec.truth and truth is not None:
+        run.add_trajectory(f"{spec.name}_truth", truth, {"made_by": "generate (the teacher's noise-free motion)"})
     run.add_trajectory(spec.name, motion, {"made_by": "generate", **{k: detail[k] for k in detail if k.startswith("rms")}})
     return detail
 

@@ -273,6 +273,7 @@ class GenerateSpec(Spec):
     adverbs: list[FiniteFloat] = Field(min_length=1)  #: in the example set's adverb units
     rate_hz: PositiveFloat = 100.0
     duration: PositiveFloat | None = None  #: units.time; default: the duration the adverbs give
+    truth: bool = False  #: teacher examples: also make ``<name>_truth``, the teacher's noise-free motion
 
 
 class KeyframesSpec(Spec):
