@@ -31,6 +31,8 @@ SLACK_PRICE = (1e2, 1e4)
 #: The all-samples QP is large: a looser tolerance (polishing still refines the active set); the
 #: verification against true distances, not the QP's accuracy, decides feasibility.
 TRAJECTORY_SETTINGS = {**OSQP_SETTINGS, "eps_abs": 1e-5, "eps_rel": 1e-5}
+#: Samples within this many of a violating one are free in a step; the others stay as they are.
+WINDOW = 40
 #: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
 STILL = 1e-9
 STATUS_SOLVED = "solved"
@@ -141,90 +143,119 @@ def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
 
 
 def collision_block(
-    problem: Problem, evaluations: list[posture.Evaluation]
+    problem: Problem, evaluations: list[posture.Evaluation], samples: range
 ) -> tuple[sp.csr_matrix, np.ndarray, list]:
-    """Stacked linearised collision rows of every sample (block diagonal over time)."""
-    T, n = problem.shape
+    """Stacked linearised collision rows of the ``samples`` (block diagonal over time)."""
+    n = problem.shape[1]
+    width = len(samples) * n
     columns = posture.variable_columns(problem.request)
     blocks, lowers, names = [], [], []
-    for t, evaluation in enumerate(evaluations):
+    for i, t in enumerate(samples):
         rows, lower, row_names = posture.collision_rows(
-            problem.request, evaluation, columns, posture.MAX_STEP
+            problem.request, evaluations[t], columns, posture.MAX_STEP
         )
         if len(rows):
-            block = sp.csr_matrix(rows)
             blocks.append(
                 sp.hstack(
-                    [sp.csr_matrix((len(rows), t * n)), block, sp.csr_matrix((len(rows), (T - t - 1) * n))]
+                    [
+                        sp.csr_matrix((len(rows), i * n)),
+                        sp.csr_matrix(rows),
+                        sp.csr_matrix((len(rows), width - (i + 1) * n)),
+                    ]
                 )
             )
             lowers.append(lower)
             names += [f"sample {t}: {name}" for name in row_names]
     if not blocks:
-        return sp.csr_matrix((0, T * n)), np.zeros(0), []
+        return sp.csr_matrix((0, width)), np.zeros(0), []
     return sp.vstack(blocks).tocsr(), np.concatenate(lowers), names
 
 
-def build_qp(problem: Problem, positions: np.ndarray, evaluations: list[posture.Evaluation], radius: float):
-    """The sparse elastic QP in [δ (T·n), s (K)] around ``positions``, steps within ``radius``."""
+def segments(flags: np.ndarray, window: int) -> list[range]:
+    """Contiguous runs of samples within ``window`` samples of a flagged one."""
+    near = np.convolve(flags.astype(float), np.ones(2 * window + 1), mode="same") > 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], near.astype(int), [0]])))
+    return [range(start, stop) for start, stop in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def build_qp(problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range):
+    """The sparse elastic QP in [δ (F·n), s (K)] for the ``free`` samples around ``positions``.
+
+    The samples just outside ``free`` stay fixed and enter the smoothness and velocity rows as
+    constants, so that separate segments are independent problems.
+    """
     T, n = problem.shape
     robot = problem.robot
-    eye_n = sp.identity(n, format="csc")
-    closeness = sp.kron(sp.identity(T), sp.diags(problem.weights))
-    second = sp.kron(difference_matrix(T, 2), eye_n) if T > 2 else sp.csc_matrix((0, T * n))
-    first = sp.kron(difference_matrix(T, 1), eye_n)
-    offset = (positions - problem.reference).ravel()
-    P_x = closeness + problem.smoothness * (second.T @ second)
-    q_x = P_x @ offset
-    C, c_lower, c_names = collision_block(problem, evaluations)
+    extended = range(max(free.start - 1, 0), min(free.stop + 1, T))
+    E, F = len(extended), len(free)
+    select = sp.kron(sp.eye(E, F, k=extended.start - free.start), sp.identity(n), format="csc")
+    second = sp.kron(difference_matrix(E, 2), sp.identity(n)) if E > 2 else sp.csc_matrix((0, E * n))
+    first = sp.kron(difference_matrix(E, 1), sp.identity(n), format="csc")
+    offset = (
+        positions[extended.start : extended.stop] - problem.reference[extended.start : extended.stop]
+    ).ravel()
+    closeness = sp.kron(sp.identity(F), sp.diags(problem.weights))
+    smooth = problem.smoothness * (select.T @ second.T @ second)
+    P_x = closeness + smooth @ select
+    q_x = closeness @ (select.T @ offset) + smooth @ offset
+    C, c_lower, c_names = collision_block(problem, evaluations, free)
     K = C.shape[0]
     P = sp.block_diag([P_x, SLACK_PRICE[1] * sp.identity(K)], format="csc")
     q = np.concatenate([q_x, np.full(K, SLACK_PRICE[0])])
-    velocity = first @ positions.ravel()
-    bound = problem.step_bound.ravel()
+    velocity = first @ positions[extended.start : extended.stop].ravel()
+    bound = problem.step_bound[extended.start : extended.stop - 1].ravel()
     A = sp.vstack(
         [
-            sp.hstack([sp.identity(T * n), sp.csr_matrix((T * n, K))]),
-            sp.hstack([first, sp.csr_matrix((first.shape[0], K))]),
+            sp.hstack([sp.identity(F * n), sp.csr_matrix((F * n, K))]),
+            sp.hstack([first @ select, sp.csr_matrix((first.shape[0], K))]),
             sp.hstack([C, sp.identity(K)]),
-            sp.hstack([sp.csr_matrix((K, T * n)), sp.identity(K)]),
+            sp.hstack([sp.csr_matrix((K, F * n)), sp.identity(K)]),
         ],
         format="csc",
     )
-    flat = positions.ravel()
-    lower = np.concatenate([np.tile(robot.lower, T) - flat, -bound - velocity, c_lower, np.zeros(K)])
-    upper = np.concatenate(
-        [np.tile(robot.upper, T) - flat, bound - velocity, np.full(K, np.inf), np.full(K, np.inf)]
-    )
+    flat = positions[free.start : free.stop].ravel()
+    to_lower = np.maximum(np.tile(robot.lower, F) - flat, -radius)
+    to_upper = np.minimum(np.tile(robot.upper, F) - flat, radius)
+    lower = np.concatenate([to_lower, -bound - velocity, c_lower, np.zeros(K)])
+    upper = np.concatenate([to_upper, bound - velocity, np.full(K, np.inf), np.full(K, np.inf)])
     names = (
-        [f"sample {t}: joint_limit:{j}" for t in range(T) for j in robot.joint_names]
-        + [f"sample {t}: velocity:{j}" for t in range(T - 1) for j in robot.joint_names]
+        [f"sample {t}: joint_limit:{j}" for t in free for j in robot.joint_names]
+        + [f"sample {t}: velocity:{j}" for t in extended[:-1] for j in robot.joint_names]
         + c_names
     )
-    return P, q, A, lower, upper, names, K
+    return P, q, A, lower, upper, names
 
 
 def solve(
-    problem: Problem, positions: np.ndarray, evaluations: list, radius: float
+    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, flags: np.ndarray
 ) -> tuple[np.ndarray, tuple[str, ...]]:
-    """One SQP step: the correction δ (T, n) and the names of the rows it leaves active."""
-    P, q, A, lower, upper, names, _ = build_qp(problem, positions, evaluations, radius)
-    solver = osqp.OSQP()
-    solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **TRAJECTORY_SETTINGS)
-    result = solver.solve(raise_error=False)
-    if result.info.status_val not in (1, 2):
-        raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")
-    T, n = problem.shape
-    delta = result.x[: T * n].reshape(T, n)
-    values = A @ result.x
-    active = np.flatnonzero(
-        (np.abs(result.y[: len(names)]) > 1e-9)
-        & (
-            (np.abs(values[: len(names)] - lower[: len(names)]) < 1e-6)
-            | (np.abs(values[: len(names)] - upper[: len(names)]) < 1e-6)
-        )
-    )
-    return delta, tuple(names[i] for i in active)
+    """One SQP step: the correction δ (T, n), solved segment by segment around the flagged samples,
+    and the names of the rows it leaves active."""
+    delta = np.zeros(problem.shape)
+    active: list[str] = []
+    for free in segments(flags, WINDOW):
+        P, q, A, lower, upper, names = build_qp(problem, positions, evaluations, radius, free)
+        solver = osqp.OSQP()
+        solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **TRAJECTORY_SETTINGS)
+        result = solver.solve(raise_error=False)
+        if result.info.status_val not in (1, 2):
+            raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")
+        delta[free.start : free.stop] = result.x[: len(free) * problem.shape[1]].reshape(len(free), -1)
+        m = len(names)
+        values = (A @ result.x)[:m]
+        binding = (np.abs(values - lower[:m]) < 1e-6) | (np.abs(values - upper[:m]) < 1e-6)
+        active += [names[i] for i in np.flatnonzero(binding & (np.abs(result.y[:m]) > 1e-9))]
+    return delta, tuple(active)
+
+
+def sample_flags(problem: Problem, positions: np.ndarray, evaluations: list) -> np.ndarray:
+    """Samples that violate something (limits, distances, or a velocity bound to a neighbour)."""
+    flags = np.array([bool(e.violations) for e in evaluations])
+    over = np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + 1e-6) + 1e-12
+    fast = over.any(axis=1)
+    flags[:-1] |= fast
+    flags[1:] |= fast
+    return flags
 
 
 def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[str]:
@@ -250,7 +281,9 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
     iteration, radius = 0, posture.MAX_STEP
     while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
         iteration += 1
-        delta, step_active = solve(problem, positions, evaluations, radius)
+        delta, step_active = solve(
+            problem, positions, evaluations, radius, sample_flags(problem, positions, evaluations)
+        )
         moved = np.abs(delta).max(axis=1) > STILL
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
         candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved)
