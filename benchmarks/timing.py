@@ -43,6 +43,10 @@ SEED = 0
 TARGET_RATIO = 1.2
 
 
+PROJECTION_SAMPLES = (100, 250, 500, 1000, 2000)
+PROJECTION_SWEEP = {"arm_left_2_joint": 0.0, "arm_left_3_joint": -0.8, "arm_left_4_joint": -0.5}
+
+
 def waypoints(robot: ks.Robot) -> np.ndarray:
     rng = np.random.default_rng(SEED)
     lower = np.maximum(robot.lower, -3.0)
@@ -136,6 +140,49 @@ def main(argv: Sequence[str] | None = None) -> None:
                 f"{raw_excess(robot, trajectory):.3f} |"
             )
     print(f"\nworst ratio {worst:.2f} (target <= {TARGET_RATIO:g})")
+    projection_benchmark(args.quick)
+
+
+def arm_sweep(robot: ks.Robot, samples: int) -> ks.Trajectory:
+    """Talos standing; the left arm swings into the torso and back in the middle third (3 s)."""
+    standing = robot.posture("standing")
+    middle = standing.copy()
+    for joint, value in PROJECTION_SWEEP.items():
+        middle[robot.joint_index(joint)] = value
+    motion = ks.KeyframeMotion(
+        [0.0, 1.0, 1.5, 2.0, 3.0],
+        [standing, standing, middle, standing, standing],
+        robot.joint_names,
+        "minimum_jerk",
+    )
+    return motion.sample((samples - 1) / 3.0)
+
+
+def projection_benchmark(quick: bool) -> None:
+    """project_trajectory on talos (32 joints) for 100 to 2000 samples: the growth with the length."""
+    robot = ks.load_robot("talos")
+    repeats = 1 if quick else 3
+    print(f"\nproject_trajectory, talos ({robot.nq} joints), arm swept into the torso, median of {repeats}\n")
+    print(
+        "| samples | samples below margin | ms | ms per sample | SQP iterations | changed samples | target |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---|")
+    for samples in PROJECTION_SAMPLES[:3] if quick else PROJECTION_SAMPLES:
+        traj = arm_sweep(robot, samples)
+        below = sum(
+            robot.collision_distances(q, max_distance=0.02).min_distance < 0.01 for q in traj.positions
+        )
+        times, result = [], None
+        for _ in range(repeats):
+            start = time.perf_counter()
+            result = ks.project_trajectory(robot, traj, margin=0.01)
+            times.append(time.perf_counter() - start)
+        ms = statistics.median(times) * 1e3
+        target = f"<= 100 ms ({'ok' if ms <= 100 else 'MISSED'})" if samples == 500 else ""
+        print(
+            f"| {samples} | {below} | {ms:.0f} | {ms / samples:.2f} | {result.iterations} | "
+            f"{result.changed_samples} | {target} |"
+        )
 
 
 if __name__ == "__main__":
