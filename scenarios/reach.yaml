@@ -20,7 +20,7 @@ steps:
   - fit_verb: {name: reach, kernel: gaussian, mode: thesis, num_points: 200}
   - generate: {name: reach_example_2, adverbs: [4, 40, 69], rate_hz: 50}
   - generate: {name: reach_new, adverbs: [7, 45, 80], rate_hz: 50}
-  - time: {name: reach_new_timed, input: reach_new, rate_hz: 50, grid_points: 400}
+  - time: {name: reach_new_timed, input: reach_new, rate_hz: 50}
   - plot: {kind: examples, trajectories: [reach_new, reach_example_2], file: reach_vs_examples.png}
   - plot: {kind: centroid, file: reach_centroids.png}
   - plot: {kind: joints, trajectories: [reach_new_timed], file: reach_timed.png}

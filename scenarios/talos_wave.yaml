@@ -41,7 +41,7 @@ steps:
       edits:
         - {keyframe: 1, add: {arm_right_4_joint: -20}}
         - {keyframe: 5, set: {arm_left_1_joint: -40, arm_left_2_joint: 0, arm_left_3_joint: -60, arm_left_4_joint: -110}}
-  - time: {name: wave_timed, input: wave_edited, velocity_scale: 0.8, acceleration_scale: 0.8, rate_hz: 50}
+  - time: {name: wave_timed, input: wave_edited, mode: keep_timing, velocity_scale: 0.8, acceleration_scale: 0.8, rate_hz: 50}
   - plot: {kind: joints, trajectories: [wave_timed], file: wave_timed.png}
   - plot: {kind: joints, trajectories: [wave, wave_edited], file: wave_edits.png}
   - export: {trajectory: wave_timed, file: wave_timed.json, format: joint_trajectory}

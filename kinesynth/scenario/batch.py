@@ -31,6 +31,9 @@ from kinesynth.trajectory import Trajectory
 
 __all__ = ["JobOutcome", "check_command", "find_scenarios", "load_all", "run_command"]
 
+#: warnings longer than this are shortened on the console (metrics.json has them in full)
+WARNING_WIDTH = 300
+
 
 def find_scenarios(target: Path) -> list[Path]:
     """The scenario files named by ``target``: the file itself, or the ``*.yaml`` files of a folder."""
@@ -175,7 +178,10 @@ def _warn(console: Console, outcomes: list[JobOutcome]) -> None:
     for outcome in outcomes:
         for line in outcome.warnings:
             where = f"{outcome.scenario}{' [' + outcome.label + ']' if outcome.label else ''}"
-            console.print(Text(f"kinesynth: warning: {where}: {line}"))
+            text = f"kinesynth: warning: {where}: {line}"
+            if len(text) > WARNING_WIDTH:
+                text = text[: WARNING_WIDTH - 30] + " ... (in full in metrics.json)"
+            console.print(Text(text))
 
 
 def _errors(console: Console, outcomes: list[JobOutcome]) -> bool:

@@ -289,11 +289,11 @@ def _demonstrations(run: _Run, spec: DemonstrationsSpec) -> dict[str, Any]:
         adverbs = _adverbs_si(run, spec.adverbs or [], kinds)
         trajectories = []
         for file in spec.files:
-            path = resolve_input(run.scenario.folder, file)
+            path = Path(file)
             traj = Trajectory.load(path)
             unknown = [n for n in traj.joint_names if n not in run.robot.joint_names]
             if unknown:
-                raise KinesynthError(f"{file}: joints {unknown[:4]} are not joints of robot {run.robot.name!r}")
+                raise KinesynthError(f"{path.name}: joints {unknown[:4]} are not joints of robot {run.robot.name!r}")
             trajectories.append(traj)
         examples = ExampleSet(trajectories, adverbs, kinds, "files")
     else:

@@ -45,6 +45,7 @@ from typing import Annotated, Any, ClassVar, Literal, Union
 
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -204,13 +205,22 @@ class ExampleSpec(Spec):
     keyframes: Keyframes
 
 
+def _input_file(value: str, info: ValidationInfo) -> str:
+    base = (info.context or {}).get("base")
+    return str(resolve_input(Path(base) if base else Path.cwd(), value))
+
+
+#: a file the scenario reads: relative to its folder and inside it (resolved to an absolute path)
+InputFile = Annotated[str, AfterValidator(_input_file)]
+
+
 class DemonstrationsSpec(Spec):
     """An example set: from the simulated teacher, from trajectory files, or from keyframes."""
 
     STEP: ClassVar[str] = "demonstrations"
     name: Name = "examples"
     teacher: Literal["reach", "return", "handshake", "bicep_curl"] | None = None
-    files: list[str] | None = None  #: trajectory files (.csv, .json, .npz) relative to the scenario
+    files: list[InputFile] | None = None  #: trajectory files (.csv, .json, .npz) relative to the scenario
     examples: list[ExampleSpec] | None = None
     adverbs: list[list[FiniteFloat]] | None = None  #: one row per example (teacher, files)
     adverb_units: list[Literal["length", "angle", "time", "none"]] | None = None  #: files, examples

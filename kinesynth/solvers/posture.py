@@ -23,7 +23,17 @@ import pinocchio as pin
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.model import Robot
 from kinesynth.robots.support import SupportPolygon, support_polygon
-from kinesynth.solvers.qp import QP, SOLVED, OSQPWorkspace, QPSolution, elastic, elastic_pattern, solve_cvxpy
+from kinesynth.solvers.qp import (
+    INFEASIBLE,
+    QP,
+    SOLVED,
+    DAQPWorkspace,
+    OSQPWorkspace,
+    QPSolution,
+    elastic,
+    elastic_pattern,
+    solve_cvxpy,
+)
 
 #: Pairs closer than ``margin + ACTIVATION`` get a linearised row (m).
 ACTIVATION = 0.02
@@ -56,6 +66,8 @@ COLLISION_SLOTS = 16
 ELASTIC_PENALTY = 1e2
 ELASTIC_CURVATURE = 1e3
 
+#: QP backends: OSQP (ADMM, persistent workspace), DAQP (dual active set), cvxpy/Clarabel (reference).
+BACKENDS = ("osqp", "daqp", "cvxpy")
 STATUS_SOLVED = "solved"
 STATUS_INFEASIBLE = "infeasible"
 STATUS_MAX_ITERATIONS = "max_iterations"
@@ -145,8 +157,8 @@ def make_request(
     q_desired = robot.check_posture(q_desired, "q_desired")
     if not (np.isfinite(margin) and margin >= 0):
         raise InvalidInputError(f"margin must be a finite distance >= 0 m, got {margin}")
-    if backend not in ("osqp", "cvxpy"):
-        raise InvalidInputError(f"backend must be 'osqp' or 'cvxpy', got {backend!r}")
+    if backend not in BACKENDS:
+        raise InvalidInputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     w = np.ones(robot.nq) if weights is None else np.asarray(weights, dtype=float)
     if w.shape != (robot.nq,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise InvalidInputError(f"weights must be {robot.nq} finite positive numbers, got {w!r}")
@@ -381,6 +393,13 @@ def workspace(request: Request, key: tuple, shape: tuple[int, int]) -> OSQPWorks
 def run_qp(request: Request, qp: QP, key: tuple) -> QPSolution:
     if request.backend == "cvxpy":
         return solve_cvxpy(qp)
+    if request.backend == "daqp":
+        per_robot = _WORKSPACES.setdefault(request.robot, {})
+        solver = per_robot.setdefault((*key, "daqp"), DAQPWorkspace(qp.shape))
+        solution = solver.solve(qp)
+        if solution.status == INFEASIBLE and key[-1] == "exact":  # name the conflict with OSQP's certificate
+            return workspace(request, key, qp.shape).solve(qp)
+        return solution
     return workspace(request, key, qp.shape).solve(qp)
 
 

@@ -7,9 +7,11 @@ can be solved through cvxpy (Clarabel) as a readable reference.
 
 from __future__ import annotations
 
+import ctypes
 import warnings
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -125,6 +127,52 @@ class OSQPWorkspace:
                 np.full(qp.shape[1], np.nan), np.zeros(qp.shape[0]), INFEASIBLE, result.info.iter, conflicts
             )
         return QPSolution(np.full(qp.shape[1], np.nan), np.zeros(qp.shape[0]), FAILED, result.info.iter)
+
+
+#: DAQP's primal feasibility tolerance (its default, 1e-6, is looser than the verified limits need).
+DAQP_PRIMAL_TOLERANCE = 1e-9
+DAQP_EQUALITY, DAQP_ACTIVE = 5, 1
+INFINITE = 1e30
+
+
+class DAQPWorkspace:
+    """The same problems solved by DAQP, a dual active-set method: exact active sets, no iterations
+    to a tolerance, fast on the small dense QPs of posture projection. Each solve is warm-started
+    with the active set of the previous solve of this shape."""
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.shape = shape
+        self._active = np.zeros(shape[0], dtype=bool)
+        self.solves = 0
+
+    def solve(self, qp: QP) -> QPSolution:
+        if qp.shape != self.shape:
+            raise InvalidInputError(f"QP shape {qp.shape} does not match the workspace shape {self.shape}")
+        lower = np.where(np.isfinite(qp.lower), qp.lower, -INFINITE)
+        upper = np.where(np.isfinite(qp.upper), qp.upper, INFINITE)
+        sense = np.where(np.isclose(lower, upper, rtol=0.0, atol=1e-12), DAQP_EQUALITY, 0).astype(
+            ctypes.c_int
+        )
+        sense[(sense == 0) & self._active] = DAQP_ACTIVE
+        x, _, exitflag, info = daqp.solve(
+            np.ascontiguousarray(qp.P),
+            np.ascontiguousarray(qp.q),
+            np.ascontiguousarray(qp.A),
+            np.ascontiguousarray(upper),
+            np.ascontiguousarray(lower),
+            sense,
+            primal_tol=DAQP_PRIMAL_TOLERANCE,
+        )
+        self.solves += 1
+        if exitflag > 0:
+            y = np.asarray(info["lam"], dtype=float)
+            self._active = np.abs(y) > 0
+            return QPSolution(np.asarray(x, dtype=float), y, SOLVED, int(info["iterations"]))
+        self._active[:] = False
+        status = INFEASIBLE if exitflag == -1 else FAILED
+        return QPSolution(
+            np.full(qp.shape[1], np.nan), np.zeros(qp.shape[0]), status, int(info["iterations"])
+        )
 
 
 def elastic(qp: QP, soft: np.ndarray, penalty: float, curvature: float) -> QP:

@@ -1,0 +1,9 @@
+# expect: already used by step 2
+robot: isac_arm
+steps:
+  - demonstrations:
+      teacher: reach
+      adverbs: [[9, 30, 65], [4, 40, 69], [10, 50, 90]]
+  - fit_verb: {}
+  - generate: {adverbs: [5, 40, 80]}
+  - generate: {adverbs: [6, 40, 80]}

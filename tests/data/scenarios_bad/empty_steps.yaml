@@ -1,0 +1,3 @@
+# expect: at least 1 item
+robot: isac_arm
+steps: []

@@ -1,0 +1,5 @@
+# expect: missing required key 'robot'
+steps:
+  - demonstrations:
+      teacher: reach
+      adverbs: [[9, 30, 65], [4, 40, 69], [10, 50, 90]]

@@ -1,0 +1,3 @@
+# expect: missing required key 'steps'
+robot: isac_arm
+seed: 1

@@ -1,0 +1,3 @@
+# expect: empty scenario
+# nothing but a comment
+# and another

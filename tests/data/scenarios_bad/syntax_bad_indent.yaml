@@ -1,0 +1,4 @@
+# expect: YAML syntax error
+robot: isac_arm
+  units: deg
+steps: []

@@ -1,0 +1,4 @@
+# expect: YAML syntax error
+robot: isac_arm
+steps:
+	- keyframes: {}

@@ -1,0 +1,4 @@
+# expect: YAML syntax error
+robot: "isac_arm
+steps:
+  - plot: {file: a.png}

@@ -1,0 +1,3 @@
+# expect: a scenario is a mapping
+- robot: isac_arm
+- steps: []

@@ -1,0 +1,7 @@
+# expect: unknown key 'mass'
+robot: isac_arm
+units: {angle: deg, mass: kg}
+steps:
+  - demonstrations:
+      teacher: reach
+      adverbs: [[9, 30, 65], [4, 40, 69], [10, 50, 90]]

@@ -1,0 +1,7 @@
+# expect: has no posture 'sitting'
+robot: isac_arm
+steps:
+  - keyframes:
+      keyframes:
+        - {time: 0, posture: sitting}
+        - {time: 1}

@@ -1,0 +1,7 @@
+# expect: unknown key 'colour'
+robot: isac_arm
+colour: red
+steps:
+  - demonstrations:
+      teacher: reach
+      adverbs: [[9, 30, 65], [4, 40, 69], [10, 50, 90]]
