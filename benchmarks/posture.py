@@ -9,7 +9,7 @@ For talos and g1, seeded requests (``--requests N``, default 200, 20 with ``--qu
   head; not clipped), with both feet held at their standing placement and the centre of mass over
   the support polygon: ``project_posture(robot, q, fixed_frames="feet", balance=True, start=standing)``.
 
-Methods: ours with the OSQP backend (every request), ours with the cvxpy backend (the first
+Methods: ours with the OSQP backend (the default) and the DAQP backend (every request), ours with the cvxpy backend (the first
 ``--cvxpy-requests`` of each set; 5 with ``--quick``) and PlaCo (every request; see
 ``placo_peer.py`` for its configuration). PlaCo starts where ours starts (the request clipped to
 the limits, or standing for the feet set); when ours cannot get feasible from there it restarts from
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import itertools
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -65,7 +66,7 @@ TARGET_MS = {"no frames": 0.5, "feet + balance": 1.5}
 TARGET_ROBOT = "talos"
 TARGET_SPEEDUP = 3.0
 
-METHODS = ("ours (osqp)", "ours (cvxpy)", "PlaCo")
+METHODS = ("ours (osqp)", "ours (daqp)", "ours (cvxpy)", "PlaCo")
 
 
 # ---------------------------------------------------------------------------------------- requests
@@ -269,6 +270,7 @@ def bench_robot(name: str, count: int, cvxpy_count: int, seed: int) -> tuple[lis
             notes.append(f"{name}: PlaCo geometry {peer.setup.geometry}; pairs {peer.setup.pairs}")
         solvers: dict[str, Callable[[np.ndarray], Outcome]] = {
             "ours (osqp)": lambda q, c=checks: run_ours(robot, q, c, "osqp"),
+            "ours (daqp)": lambda q, c=checks: run_ours(robot, q, c, "daqp"),
             "ours (cvxpy)": lambda q, c=checks: run_ours(robot, q, c, "cvxpy"),
             "PlaCo": lambda q, c=checks, p=peer: run_peer(robot, p, q, c),
         }
@@ -344,21 +346,19 @@ def markdown(rows: Sequence[Row]) -> str:
 def targets(rows: Sequence[Row]) -> list[str]:
     """The issue's targets on talos, each with its measured value and verdict."""
     lines = []
-    for request_set, limit in TARGET_MS.items():
+    for (request_set, limit), method in itertools.product(TARGET_MS.items(), ("ours (osqp)", "ours (daqp)")):
         ours = next(
-            r
-            for r in rows
-            if (r.robot, r.request_set, r.method) == (TARGET_ROBOT, request_set, "ours (osqp)")
+            r for r in rows if (r.robot, r.request_set, r.method) == (TARGET_ROBOT, request_set, method)
         )
         median = float(np.median(ours.times()))
         speedup = float(np.median(ours.peer_ms)) / median
         verified = 100.0 * sum(o.verified for o in ours.outcomes) / len(ours.outcomes)
         lines += [
-            f"- {TARGET_ROBOT}, {request_set}: median ≤ {limit:g} ms per projection: {median:.2f} ms — "
+            f"- {method}, {TARGET_ROBOT}, {request_set}: median ≤ {limit:g} ms per projection: {median:.2f} ms — "
             f"{'met' if median <= limit else 'MISSED'}",
-            f"- {TARGET_ROBOT}, {request_set}: ≥ {TARGET_SPEEDUP:g}× faster than PlaCo: {speedup:.2f}× — "
+            f"- {method}, {TARGET_ROBOT}, {request_set}: ≥ {TARGET_SPEEDUP:g}× faster than PlaCo: {speedup:.2f}× — "
             f"{'met' if speedup >= TARGET_SPEEDUP else 'MISSED'}",
-            f"- {TARGET_ROBOT}, {request_set}: 100 % verified-feasible: {verified:.1f} % — "
+            f"- {method}, {TARGET_ROBOT}, {request_set}: 100 % verified-feasible: {verified:.1f} % — "
             f"{'met' if verified == 100.0 else 'MISSED'}",
         ]
     return lines

@@ -9,7 +9,7 @@ import pytest
 import kinesynth as ks
 from kinesynth.robots.support import support_polygon
 from kinesynth.solvers import posture as P
-from kinesynth.solvers.qp import OSQPWorkspace, solve_cvxpy
+from kinesynth.solvers.qp import DAQPWorkspace, OSQPWorkspace, solve_cvxpy
 
 MARGIN = 0.01
 
@@ -54,6 +54,23 @@ def test_random_requests_come_back_feasible(name: str, count: int) -> None:
         moved += result.violations != ()
     print(f"{name}: {statuses}, {moved} requests were infeasible as asked")
     assert moved > count // 3  # the set does contain infeasible requests
+
+
+@pytest.mark.parametrize("name", ["isac_arm", "talos"])
+def test_daqp_backend_returns_feasible_postures_and_agrees_with_cvxpy(name: str) -> None:
+    robot = ks.load_robot(name)
+    for q in random_requests(robot, 30, seed=13):
+        result = ks.project_posture(robot, q, margin=MARGIN, backend="daqp")
+        assert_feasible(robot, result)
+    compared = 0
+    for qp in linearised_problems(robot, 9):
+        ours = DAQPWorkspace(qp.shape).solve(qp)
+        reference = solve_cvxpy(qp)
+        assert ours.status == reference.status
+        if ours.status == "solved":
+            np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
+            compared += 1
+    assert compared >= 5
 
 
 def test_pair_margins_are_capped_by_reference_clearance() -> None:

@@ -519,6 +519,8 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
                 radius = min(2 * radius, MAX_STEP)
             rejected_last = False
             continue
+        if feasible and rejected_last:  # twice no better from a feasible iterate: it is as good as it gets
+            return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
         radius, rejected_last = 0.5 * radius, True
         if radius < MIN_STEP:
             if feasible:
