@@ -116,11 +116,13 @@ def test_demo_writes_csv_and_png(tmp_path: Path) -> None:
     assert str(csvs[0]) in result.stdout and "minimum collision distance" in result.stdout
 
 
-def test_readme_python_example_runs(tmp_path: Path) -> None:
+def test_readme_python_examples_run(tmp_path: Path) -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    match = re.search(r"```python\n(.*?)```", readme, re.S)
-    assert match, "README.md has no ```python block"
-    script = tmp_path / "readme_example.py"
-    script.write_text(match.group(1), encoding="utf-8")
-    result = run_python([str(script)], tmp_path)
-    assert result.returncode == 0, result.stderr
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(blocks) >= 2, "README.md lost its ```python examples"
+    for number, block in enumerate(blocks):
+        script = tmp_path / f"readme_example_{number}.py"
+        script.write_text(block, encoding="utf-8")
+        result = run_python([str(script)], tmp_path)
+        assert result.returncode == 0, f"README example {number}: {result.stderr}"
+    assert (tmp_path / "edit.json").stat().st_size > 1000
