@@ -57,20 +57,11 @@ def test_random_requests_come_back_feasible(name: str, count: int) -> None:
 
 
 @pytest.mark.parametrize("name", ["isac_arm", "talos"])
-def test_daqp_backend_returns_feasible_postures_and_agrees_with_cvxpy(name: str) -> None:
+def test_daqp_backend_returns_feasible_postures(name: str) -> None:
     robot = ks.load_robot(name)
     for q in random_requests(robot, 30, seed=13):
         result = ks.project_posture(robot, q, margin=MARGIN, backend="daqp")
         assert_feasible(robot, result)
-    compared = 0
-    for qp in linearised_problems(robot, 9):
-        ours = DAQPWorkspace(qp.shape).solve(qp)
-        reference = solve_cvxpy(qp)
-        assert ours.status == reference.status
-        if ours.status == "solved":
-            np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
-            compared += 1
-    assert compared >= 5
 
 
 def test_pair_margins_are_capped_by_reference_clearance() -> None:
@@ -159,13 +150,19 @@ def linearised_problems(robot: ks.Robot, count: int) -> list:
     return problems
 
 
+def backend_workspace(backend: str, qp) -> OSQPWorkspace | DAQPWorkspace:
+    if backend == "daqp":
+        return DAQPWorkspace(qp.shape)
+    return OSQPWorkspace(np.eye(qp.shape[1], dtype=bool), np.ones(qp.A.shape, dtype=bool))
+
+
+@pytest.mark.parametrize("backend", ["osqp", "daqp"])
 @pytest.mark.parametrize("name", ["isac_arm", "talos"])
-def test_osqp_and_cvxpy_agree_on_the_linearised_qp(name: str) -> None:
+def test_backends_agree_with_cvxpy_on_the_linearised_qp(name: str, backend: str) -> None:
     robot = ks.load_robot(name)
     compared = 0
     for qp in linearised_problems(robot, 9):
-        pattern = np.ones(qp.A.shape, dtype=bool)
-        ours = OSQPWorkspace(np.eye(qp.shape[1], dtype=bool), pattern).solve(qp)
+        ours = backend_workspace(backend, qp).solve(qp)
         reference = solve_cvxpy(qp)
         assert ours.status == reference.status
         if ours.status == "solved":
