@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -68,21 +69,64 @@ def bounding_radius(geometry: coal.CollisionGeometry) -> float:
 
 
 @dataclass(frozen=True)
+class SphereWitnesses:
+    """What it takes to place witness points on the bounding spheres of broad-phase-skipped pairs."""
+
+    centres: np.ndarray
+    pairs: np.ndarray
+    radii: np.ndarray
+
+    def fill(self, rows: np.ndarray, point1: np.ndarray, point2: np.ndarray, normal: np.ndarray) -> None:
+        c1, c2 = self.centres[self.pairs[rows, 0]], self.centres[self.pairs[rows, 1]]
+        gap = c2 - c1
+        gap /= np.maximum(np.linalg.norm(gap, axis=1), 1e-12)[:, None]
+        point1[rows] = c1 + gap * self.radii[rows, :1]
+        point2[rows] = c2 - gap * self.radii[rows, 1:]
+        normal[rows] = gap
+
+
+@dataclass(frozen=True)
 class CollisionDistances:
     """Signed distances of the active collision pairs at one posture (world frame, metres).
 
     ``normal`` points from body 1 to body 2, so that the distance grows along ``normal`` applied to
     ``point2``. Pairs skipped by the broad phase (``exact`` False) carry the bounding-sphere lower
-    bound of their distance, which is at least the ``max_distance`` asked for.
+    bound of their distance, which is at least the ``max_distance`` asked for, and witness points on
+    the spheres (computed when first asked for).
     """
 
     distance: np.ndarray
-    point1: np.ndarray
-    point2: np.ndarray
-    normal: np.ndarray
     pair_names: tuple[tuple[str, str], ...]
     pairs: np.ndarray
     exact: np.ndarray = field(repr=False)
+    exact_points: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
+    spheres: SphereWitnesses | None = field(default=None, repr=False)
+
+    @cached_property
+    def _witnesses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        point1, point2, normal = (array.copy() for array in self.exact_points)
+        skipped = np.flatnonzero(~self.exact)
+        if len(skipped) and self.spheres is not None:
+            self.spheres.fill(skipped, point1, point2, normal)
+        return point1, point2, normal
+
+    @property
+    def point1(self) -> np.ndarray:
+        return self._witnesses[0]
+
+    @property
+    def point2(self) -> np.ndarray:
+        return self._witnesses[1]
+
+    @property
+    def normal(self) -> np.ndarray:
+        return self._witnesses[2]
+
+    def witnesses(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``point1``, ``point2``, ``normal`` of the given pairs (cheap when they are all exact)."""
+        if np.all(self.exact[rows]):
+            return tuple(array[rows] for array in self.exact_points)  # type: ignore[return-value]
+        return tuple(array[rows] for array in self._witnesses)  # type: ignore[return-value]
 
     def __len__(self) -> int:
         return len(self.distance)
@@ -241,51 +285,27 @@ class CollisionChecker:
         """
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         n = len(self.pairs)
+        spheres = None
         if max_distance is None:
-            result = self.sphere_bounds(np.zeros(n, dtype=bool))
+            distance, exact = np.empty(n), np.ones(n, dtype=bool)
         else:
-            result = self.sphere_bounds(None)
-            result.exact[:] = result.distance < max_distance
-        near = np.flatnonzero(result.exact)
-        exact = [self.narrow_phase(k) for k in near.tolist()]
-        if exact:
-            result.distance[near] = [r.min_distance for r in exact]
-            result.point1[near] = [r.getNearestPoint1() for r in exact]
-            result.point2[near] = [r.getNearestPoint2() for r in exact]
-            result.normal[near] = [r.normal for r in exact]
-        return result
+            centres = self.sphere_centres()
+            gap = centres[self.pairs[:, 1]] - centres[self.pairs[:, 0]]
+            distance = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.pair_reach
+            exact = distance < max_distance
+            spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
+        point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        near = np.flatnonzero(exact)
+        results = [self.narrow_phase(k) for k in near.tolist()]
+        if results:
+            distance[near] = [r.min_distance for r in results]
+            point1[near] = [r.getNearestPoint1() for r in results]
+            point2[near] = [r.getNearestPoint2() for r in results]
+            normal[near] = [r.normal for r in results]
+        return CollisionDistances(distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres)
 
     def narrow_phase(self, k: int) -> coal.DistanceResult:
         """coal's distance for pair ``k``, from the same initial guess at every call."""
         request = self.requests[k]
         request.cached_gjk_guess, request.cached_support_func_guess = self.cold_guesses[k]
         return pin.computeDistance(self.geometry_model, self.geometry_data, k)
-
-    def sphere_bounds(self, skip: np.ndarray | None) -> CollisionDistances:
-        """Bounding-sphere lower bounds of every pair's distance, with points on the spheres."""
-        n = len(self.pairs)
-        if skip is not None and not skip.any():
-            empty = np.empty((n, 3))
-            return CollisionDistances(
-                np.empty(n),
-                empty,
-                empty.copy(),
-                empty.copy(),
-                self.pair_names,
-                self.pairs,
-                np.ones(n, dtype=bool),
-            )
-        centres = self.sphere_centres()
-        c1, c2 = centres[self.pairs[:, 0]], centres[self.pairs[:, 1]]
-        gap = c2 - c1
-        span = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-        gap /= np.maximum(span, 1e-12)[:, None]
-        return CollisionDistances(
-            span - self.pair_reach,
-            c1 + gap * self.pair_radii[:, :1],
-            c2 - gap * self.pair_radii[:, 1:],
-            gap,
-            self.pair_names,
-            self.pairs,
-            np.zeros(n, dtype=bool),
-        )

@@ -264,9 +264,9 @@ def collision_rows(
         )
         for j in np.unique(joints)
     }
-    normal = distances.normal[near]
+    point1, point2, normal = distances.witnesses(near)
     rows = np.zeros((len(near), len(columns)))
-    for side, points, sign in ((1, distances.point2[near], 1.0), (0, distances.point1[near], -1.0)):
+    for side, points, sign in ((1, point2, 1.0), (0, point1, -1.0)):
         jac = np.array([cache[int(j)][0] for j in joints[:, side]])
         origin = np.array([cache[int(j)][1] for j in joints[:, side]])
         lever = np.cross(points - origin, normal)
