@@ -106,3 +106,28 @@ def test_negative_smoothness_is_rejected() -> None:
     traj = sweep(robot, "rest", {"right_elbow": 1.0}, samples=10)
     with pytest.raises(ks.InvalidInputError, match="smoothness"):
         ks.project_trajectory(robot, traj, smoothness=-1.0)
+
+
+def test_sweep_bound_screening_finds_exactly_the_violating_samples() -> None:
+    from kinesynth.solvers import trajectory as projection
+
+    robot = ks.load_robot("talos")
+    traj = sweep(robot, *CASES[1][1:], samples=120)
+    problem = projection.make_problem(robot, traj, MARGIN, 10.0, None, None)
+    positions = problem.reference
+    screened = projection.evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
+    full = [projection.full_evaluation(problem, q) for q in positions]
+    assert sum(isinstance(e, projection.Screened) for e in screened) > 20  # the bound does skip work
+    assert [bool(e.violations) for e in screened] == [bool(e.violations) for e in full]
+    for e, q in zip(screened[::7], positions[::7], strict=True):  # bounds never exceed the true distance
+        assert np.all(projection.lower_bounds(e) <= robot.collision_distances(q).distance + 1e-9)
+
+
+def test_pair_sweep_bounds_the_change_of_every_distance() -> None:
+    robot = ks.load_robot("isac_arm")
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        q = rng.uniform(robot.lower, robot.upper)
+        moved = np.clip(q + rng.normal(0.0, 0.05, robot.nq), robot.lower, robot.upper)
+        change = np.abs(robot.collision_distances(moved).distance - robot.collision_distances(q).distance)
+        assert np.all(change <= np.abs(moved - q) @ robot.pair_sweep + 1e-9)

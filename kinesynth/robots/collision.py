@@ -145,7 +145,9 @@ class CollisionDistances:
         bound = np.flatnonzero(~self.exact)
         best_exact = exact[np.argmin(self.distance[exact])] if len(exact) else None
         best_bound = bound[np.argmin(self.distance[bound])] if len(bound) else None
-        if best_exact is not None and (best_bound is None or self.distance[best_exact] <= self.distance[best_bound]):
+        if best_exact is not None and (
+            best_bound is None or self.distance[best_exact] <= self.distance[best_bound]
+        ):
             return int(best_exact)
         return int(best_bound if best_bound is not None else np.argmin(self.distance))
 
@@ -245,6 +247,29 @@ def filter_pairs(
     )
 
 
+def sweep_radii(
+    model: pin.Model, geometry_model: pin.GeometryModel, radii: np.ndarray, joint_ids: np.ndarray
+) -> np.ndarray:
+    """(J, G): how far any point of geometry g can move per radian (or metre) of joint j.
+
+    A point turning about joint j's axis moves at most its distance from the joint origin per radian;
+    that distance is bounded, whatever the posture, by the lengths of the links from j down to the
+    geometry plus the geometry's own offset and radius. Zero where g does not hang below j.
+    """
+    out = np.zeros((len(joint_ids), len(geometry_model.geometryObjects)))
+    for g, obj in enumerate(geometry_model.geometryObjects):
+        reach = float(np.linalg.norm(obj.placement.translation)) + float(radii[g])
+        joint = obj.parentJoint
+        while joint > 0:
+            rows = np.flatnonzero(joint_ids == joint)
+            if len(rows):
+                prismatic = model.joints[joint].shortname().startswith("JointModelP")
+                out[rows[0], g] = 1.0 if prismatic else reach
+            reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
+            joint = model.parents[joint]
+    return out
+
+
 class CollisionChecker:
     """Distances of the active pairs of a convex collision model, with a bounding-sphere broad phase.
 
@@ -302,7 +327,9 @@ class CollisionChecker:
             point1[near] = [r.getNearestPoint1() for r in results]
             point2[near] = [r.getNearestPoint2() for r in results]
             normal[near] = [r.normal for r in results]
-        return CollisionDistances(distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres)
+        return CollisionDistances(
+            distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres
+        )
 
     def narrow_phase(self, k: int) -> coal.DistanceResult:
         """coal's distance for pair ``k``, from the same initial guess at every call."""

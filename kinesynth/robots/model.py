@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from kinesynth.errors import InvalidInputError
-from kinesynth.robots.collision import CollisionChecker, CollisionDistances, PairFilterReport
+from kinesynth.robots.collision import CollisionChecker, CollisionDistances, PairFilterReport, sweep_radii
 from kinesynth.robots.skin import TactileSkin, build_skin
 
 #: Default acceleration limit rule: a joint reaches its velocity limit in this time (s), that is
@@ -227,6 +227,14 @@ class Robot:
         """
         distances = [self.collision_distances(self._postures[name]).distance for name in self.posture_names]
         return np.min(distances, axis=0) if distances else np.zeros(0)
+
+    @cached_property
+    def pair_sweep(self) -> np.ndarray:
+        """(nq, P): a bound on how much each active pair's distance can change per radian of each joint,
+        whatever the posture (the base held): |Δd| ≤ |Δq| @ pair_sweep."""
+        per_geometry = sweep_radii(self.model, self.collision_model, self._checker.radii, self.joint_ids)
+        pairs = self._checker.pairs
+        return per_geometry[:, pairs[:, 0]] + per_geometry[:, pairs[:, 1]]
 
     def pair_margins(self, margin: float) -> np.ndarray:
         """The safety margin applied to each active pair: ``margin``, capped at its reference clearance."""

@@ -117,20 +117,55 @@ def make_problem(
     )
 
 
+@dataclass(frozen=True)
+class Screened:
+    """A sample cleared without the narrow phase: within the limits, and every pair's distance at least
+    ``bounds``, carried over from the previous sample minus how far the pair can have moved since."""
+
+    bounds: np.ndarray
+    violations: tuple[str, ...] = ()
+
+
+def lower_bounds(evaluation: posture.Evaluation | Screened) -> np.ndarray:
+    return evaluation.bounds if isinstance(evaluation, Screened) else evaluation.distances.distance
+
+
+def full_evaluation(problem: Problem, q: np.ndarray) -> posture.Evaluation:
+    request = problem.request
+    return posture.evaluate(
+        request, problem.robot.to_configuration(q, posture.base_of(request, request.target))
+    )
+
+
 def evaluate_samples(
     problem: Problem, positions: np.ndarray, previous: list | None, moved: np.ndarray
-) -> list[posture.Evaluation]:
-    """Per-sample evaluations; samples that did not move reuse the previous ones."""
-    robot, request = problem.robot, problem.request
-    out = []
+) -> list:
+    """Per-sample evaluations; samples that did not move reuse the previous ones.
+
+    A sample is screened when the previous sample's distance bounds, less the pair sweep times the joint
+    change, keep every pair above its margin: eq. |Δd| ≤ |Δq| · sweep; otherwise it is evaluated fully.
+    """
+    robot = problem.robot
+    required = problem.request.pair_margins - posture.DISTANCE_TOLERANCE
+    out: list = []
     for t, q in enumerate(positions):
         if previous is not None and not moved[t]:
             out.append(previous[t])
-        else:
-            out.append(
-                posture.evaluate(request, robot.to_configuration(q, posture.base_of(request, request.target)))
-            )
+            continue
+        if t > 0 and robot.within_limits(q):
+            bounds = lower_bounds(out[t - 1]) - np.abs(q - positions[t - 1]) @ robot.pair_sweep
+            if np.all(bounds >= required):
+                out.append(Screened(bounds))
+                continue
+        out.append(full_evaluation(problem, q))
     return out
+
+
+def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples: range) -> None:
+    """Replace screened samples in ``samples`` by full evaluations (their collision rows are needed)."""
+    for t in samples:
+        if isinstance(evaluations[t], Screened):
+            evaluations[t] = full_evaluation(problem, positions[t])
 
 
 def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
@@ -198,6 +233,7 @@ def build_qp(problem: Problem, positions: np.ndarray, evaluations: list, radius:
     smooth = problem.smoothness * (select.T @ second.T @ second)
     P_x = closeness + smooth @ select
     q_x = closeness @ (select.T @ offset) + smooth @ offset
+    detailed(problem, positions, evaluations, free)
     C, c_lower, c_names = collision_block(problem, evaluations, free)
     K = C.shape[0]
     P = sp.block_diag([P_x, SLACK_PRICE[1] * sp.identity(K)], format="csc")
@@ -267,8 +303,8 @@ def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[s
     return found
 
 
-def total_violation(problem: Problem, evaluations: list[posture.Evaluation]) -> float:
-    return sum(posture.violation(problem.request, evaluation) for evaluation in evaluations)
+def total_violation(problem: Problem, evaluations: list) -> float:
+    return sum(posture.violation(problem.request, e) for e in evaluations if not isinstance(e, Screened))
 
 
 def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
@@ -351,7 +387,12 @@ def project_trajectory(
         trajectory=output,
         status=STATUS_SOLVED,
         iterations=iteration,
-        min_distance=np.array([e.distances.min_distance for e in evaluations]),
+        min_distance=np.array(
+            [
+                lower_bounds(e).min() if isinstance(e, Screened) else e.distances.min_distance
+                for e in evaluations
+            ]
+        ),
         worst_violations=(),
         active_constraints=active,
         changed_samples=changed,
