@@ -32,7 +32,7 @@ SLACK_PRICE = (1e2, 1e4)
 #: verification against true distances, not the QP's accuracy, decides feasibility.
 TRAJECTORY_SETTINGS = {**OSQP_SETTINGS, "eps_abs": 1e-5, "eps_rel": 1e-5}
 #: Samples within this many of a violating one are free in a step; the others stay as they are.
-WINDOW = 40
+WINDOW = 20
 #: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
 STILL = 1e-9
 STATUS_SOLVED = "solved"
