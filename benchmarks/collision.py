@@ -72,9 +72,9 @@ def median_of_medians(
 
 def posture_sets(robot: ks.Robot, standing_calls: int) -> dict[str, list[np.ndarray]]:
     rng = np.random.default_rng(SEED)
-    standing = robot.posture("standing")
     return {
-        "standing": [standing] * standing_calls,
+        "neutral": [robot.posture("neutral")] * standing_calls,
+        "standing": [robot.posture("standing")] * standing_calls,
         f"random ({RANDOM_POSTURES})": [
             rng.uniform(robot.lower, robot.upper) for _ in range(RANDOM_POSTURES)
         ],
@@ -100,7 +100,7 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
 
     rows = []
     for label, postures in posture_sets(robot, standing_calls).items():
-        before = clear_fk if label == "standing" else None
+        before = clear_fk if label in ("neutral", "standing") else None
         peer_us = median_of_medians(peer, postures, repeats, before)
         peer_read_us = median_of_medians(peer_read, postures, repeats, before)
         # Sanity: ours without broad phase gives the peer's distances (GJK warm starts differ by ~1e-6 m).
