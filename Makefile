@@ -15,7 +15,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python examples/demo.py --out results/demo
+	$(BIN)/kinesynth run scenarios/reach.yaml --out results/reach
 
 test: $(STAMP)
 	$(BIN)/ruff check kinesynth tests benchmarks examples

@@ -5,6 +5,9 @@ Each subcommand is one ``add_<name>_command(subparsers)`` function that builds i
 append it to ``COMMANDS``. Every ``KinesynthError`` raised by a handler is printed as one line
 ``kinesynth: error: <message>`` on stderr and gives exit code 2; argparse usage errors give 2 as well.
 
+``run`` and ``check`` are the front ends of :mod:`kinesynth.scenario` (their handlers import it
+lazily); a malformed scenario prints one ``kinesynth: error: file:line: ...`` line per problem.
+
 The table builders (``robots_table``, ``robot_summary_table``, ``joints_table``, ``pair_filter_table``)
 are public so that scripts can print the same tables as ``kinesynth robots``.
 """
@@ -239,14 +242,18 @@ def add_run_command(subparsers: argparse._SubParsersAction) -> None:
             "scenario is malformed (exit code 2)."
         ),
     )
-    run.add_argument("scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them")
+    run.add_argument(
+        "scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them"
+    )
     run.add_argument(
         "--out",
         metavar="DIR",
         type=Path,
         help="results folder (default results/NAME); for a folder of scenarios, the parent of one folder each",
     )
-    run.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)")
+    run.add_argument(
+        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
+    )
     run.add_argument("--quiet", "-q", action="store_true", help="do not print the steps' warnings")
     run.set_defaults(handler=scenario_errors(run_scenarios))
 
@@ -268,9 +275,13 @@ def add_check_command(subparsers: argparse._SubParsersAction) -> None:
             "regression, 2 when a scenario is malformed or fails. Only --update writes golden trajectories."
         ),
     )
-    check.add_argument("scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them")
+    check.add_argument(
+        "scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them"
+    )
     check.add_argument("--update", action="store_true", help="rewrite the golden trajectories from this run")
-    check.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)")
+    check.add_argument(
+        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
+    )
     check.set_defaults(handler=scenario_errors(check_scenarios))
 
 
@@ -281,7 +292,11 @@ def check_scenarios(args: argparse.Namespace, console: Console) -> int:
 
 
 #: Subcommand builders, in the order ``kinesynth --help`` lists them.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_robots_command, add_run_command, add_check_command]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    add_robots_command,
+    add_run_command,
+    add_check_command,
+]
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ steps:
   - fit_verb: {name: handshake, num_points: 300}
   - generate: {name: handshake_example_1, adverbs: [60], rate_hz: 50}
   - generate: {name: handshake_107, adverbs: [107], rate_hz: 50, truth: true}
-  - time: {name: handshake_107_timed, input: handshake_107, rate_hz: 50}
+  - time: {name: handshake_107_timed, input: handshake_107, rate_hz: 50, grid_points: 800}
   - plot: {kind: examples, trajectories: [handshake_107, handshake_107_truth], file: handshake_vs_examples.png}
   - plot: {kind: centroid, file: handshake_centroids.png}
   - animate: {trajectory: handshake_107_timed, file: handshake.html}

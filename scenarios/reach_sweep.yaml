@@ -16,5 +16,5 @@ steps:
       adverbs: [[9, 30, 65], [4, 40, 69], [10, 50, 90], [5, 35, 121], [0, 30, 159], [17, 40, 114]]
   - fit_verb: {name: reach_verb, num_points: 200}
   - generate: {name: reach, adverbs: ["${range}", 40, "${azimuth}"], rate_hz: 50, truth: true}
-  - time: {name: reach_timed, input: reach, rate_hz: 50}
+  - time: {name: reach_timed, input: reach, rate_hz: 50, grid_points: 400}
   - plot: {kind: examples, trajectories: [reach, reach_truth], file: "reach_${range}in_${azimuth}deg.png"}

@@ -12,6 +12,6 @@ steps:
   - fit_verb: {name: return, num_points: 200}
   - generate: {name: return_example_6, adverbs: [17, 40, 114], rate_hz: 50}
   - generate: {name: return_new, adverbs: [10, 40, 100], rate_hz: 50, truth: true}
-  - time: {name: return_new_timed, input: return_new, rate_hz: 50}
+  - time: {name: return_new_timed, input: return_new, rate_hz: 50, grid_points: 400}
   - plot: {kind: examples, trajectories: [return_new, return_new_truth], file: return_vs_examples.png}
   - plot: {kind: centroid, file: return_centroids.png}

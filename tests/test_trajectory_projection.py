@@ -131,3 +131,25 @@ def test_pair_sweep_bounds_the_change_of_every_distance() -> None:
         moved = np.clip(q + rng.normal(0.0, 0.05, robot.nq), robot.lower, robot.upper)
         change = np.abs(robot.collision_distances(moved).distance - robot.collision_distances(q).distance)
         assert np.all(change <= np.abs(moved - q) @ robot.pair_sweep + 1e-9)
+
+
+def test_segments_cover_the_samples_near_violations() -> None:
+    from kinesynth.solvers.trajectory import segments
+
+    flags = np.zeros(31, dtype=bool)
+    flags[[3, 20]] = True
+    assert segments(flags, 20) == [range(0, 31)]  # a window longer than the trajectory
+    assert segments(flags, 2) == [range(1, 6), range(18, 23)]
+    assert segments(np.zeros(5, dtype=bool), 3) == []
+
+
+def test_short_trajectory_into_the_torso() -> None:
+    robot = ks.load_robot("isac_arm")
+    rest = robot.posture("rest")
+    bent = rest.copy()
+    bent[robot.joint_index("right_shoulder_roll")] = np.radians(20)
+    bent[robot.joint_index("right_elbow")] = np.radians(100)
+    traj = ks.KeyframeMotion([0.0, 1.5], [rest, bent], robot.joint_names, "minimum_jerk").sample(20.0)
+    result = ks.project_trajectory(robot, traj, margin=0.02)
+    required = robot.pair_margins(0.02) - DISTANCE_TOLERANCE
+    assert np.all(exact_distances(robot, result.trajectory) >= required)

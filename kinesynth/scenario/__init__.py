@@ -13,7 +13,15 @@
 
 from kinesynth.scenario.regression import Comparison, compare, update_goldens
 from kinesynth.scenario.runner import RunResult, ScenarioRunError, run_variant
-from kinesynth.scenario.schema import STEP_KINDS, Scenario, ScenarioError, ScenarioFile, Units, Variant, load_scenario
+from kinesynth.scenario.schema import (
+    STEP_KINDS,
+    Scenario,
+    ScenarioError,
+    ScenarioFile,
+    Units,
+    Variant,
+    load_scenario,
+)
 
 __all__ = [
     "STEP_KINDS",

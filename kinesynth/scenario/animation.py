@@ -16,6 +16,7 @@ far enough to see the whole motion. The background is a uniform light grey; grid
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import io
 import json
@@ -64,10 +65,8 @@ def _package_dirs(robot: Robot) -> list[str]:
         return resolve(BUILTINS[robot.name])[2]
     urdf = Path(robot.info.urdf_path)
     dirs = [str(urdf.parent), str(urdf.parent.parent)]
-    try:
+    with contextlib.suppress(KinesynthError):
         dirs.append(str(example_robot_data_share()))
-    except KinesynthError:
-        pass
     return dirs
 
 
@@ -82,9 +81,11 @@ def _visual_model(robot: Robot) -> pin.GeometryModel:
         raise KinesynthError(f"cannot load the visual meshes of robot {robot.name!r}: {err}") from None
 
 
-def _frames(robot: Robot, traj: Trajectory, fps: float, fill: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+def _frames(
+    robot: Robot, traj: Trajectory, fps: float, fill: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
     """Times at ``fps`` over the trajectory and the full configuration at each."""
-    count = max(int(math.floor(traj.duration * fps + 1e-9)) + 1, 1)
+    count = max(math.floor(traj.duration * fps + 1e-9) + 1, 1)
     times = traj.start_time + np.arange(count) / fps
     positions = traj.at(times) if traj.n_samples > 1 else np.repeat(traj.positions, count, axis=0)
     columns = [robot.joint_index(name) for name in traj.joint_names]
@@ -96,7 +97,9 @@ def _frames(robot: Robot, traj: Trajectory, fps: float, fill: np.ndarray) -> tup
     return times, out
 
 
-def _placements(robot: Robot, geometry: pin.GeometryModel, configurations: list[np.ndarray]) -> list[list[pin.SE3]]:
+def _placements(
+    robot: Robot, geometry: pin.GeometryModel, configurations: list[np.ndarray]
+) -> list[list[pin.SE3]]:
     data, geometry_data = robot.model.createData(), pin.GeometryData(geometry)
     out = []
     for configuration in configurations:
@@ -114,7 +117,7 @@ def _bounds(geometry: pin.GeometryModel, frames: list[list[pin.SE3]]) -> tuple[n
     for obj in geometry.geometryObjects:
         try:
             radius = bounding_radius(obj.geometry)
-        except Exception:  # noqa: BLE001 - a geometry coal cannot bound: count its origin only
+        except Exception:
             radius = 0.0
         radii.append(radius * float(np.max(np.abs(obj.meshScale))) if np.isfinite(radius) else 0.0)
     radii_array = np.array(radii)
@@ -155,7 +158,7 @@ def animation_page(
 
     model = _visual_model(robot) if geometry == "visual" else robot.collision_model
     fill = robot.posture("neutral") if fill is None else np.asarray(fill, dtype=float)
-    times, configurations = _frames(robot, traj, fps, fill)
+    _times, configurations = _frames(robot, traj, fps, fill)
     frames = _placements(robot, model, configurations)
     centre, size = _bounds(model, frames)
 
@@ -174,7 +177,9 @@ def animation_page(
     direction = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
     distance = 0.9 * max(size, 0.3) / math.tan(math.radians(FIELD_OF_VIEW / 2))
     eye = direction * distance  # camera coordinates are y-up: (x, z, -y)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
+    )
 
     names = [f"{ROOT}/visuals/{obj.name}" for obj in model.geometryObjects]
     scales = [np.asarray(obj.meshScale, dtype=float) for obj in model.geometryObjects]
@@ -205,22 +210,21 @@ def _html(commands: list[bytes], title: str, caption: str) -> str:
     background = "#" + "".join(f"{round(255 * c):02x}" for c in BACKGROUND)
     out = io.StringIO()
     out.write(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         f"<title>{html.escape(title or 'kinesynth animation')}</title>\n"
         "<style>\n"
         f"body {{ margin: 0; background: {background}; font-family: sans-serif; }}\n"
         "#meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }\n"
         "#caption { position: absolute; left: 10px; bottom: 8px; color: #333; font-size: 13px;"
         " background: rgba(255,255,255,0.7); padding: 4px 8px; border-radius: 4px; pointer-events: none; }\n"
-        "</style>\n</head>\n<body>\n<div id=\"meshcat-pane\"></div>\n"
-        f"<div id=\"caption\">{html.escape(caption)}</div>\n"
+        '</style>\n</head>\n<body>\n<div id="meshcat-pane"></div>\n'
+        f'<div id="caption">{html.escape(caption)}</div>\n'
         "<script>\n"
     )
     out.write(viewer_js)
     out.write("\n</script>\n<script>\n")
     out.write(
-        "// Scene commands recorded by kinesynth (msgpack, base64), replayed in order.\n"
-        "const commands = [\n"
+        "// Scene commands recorded by kinesynth (msgpack, base64), replayed in order.\nconst commands = [\n"
     )
     out.write(encoded)
     out.write(
@@ -230,7 +234,7 @@ def _html(commands: list[bytes], title: str, caption: str) -> str:
         "  for (let i = 0; i < raw.length; i++) out[i] = raw.charCodeAt(i);\n"
         "  return out;\n"
         "}\n"
-        "var viewer = new MeshCat.Viewer(document.getElementById(\"meshcat-pane\"));\n"
+        'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
         "for (const command of commands) viewer.handle_command_bytearray(bytes(command));\n"
         "</script>\n</body>\n</html>\n"
     )

@@ -39,10 +39,16 @@ def find_scenarios(target: Path) -> list[Path]:
     """The scenario files named by ``target``: the file itself, or the ``*.yaml`` files of a folder."""
     if target.is_dir():
         files = sorted(
-            p for p in target.iterdir() if p.is_file() and p.suffix in SCENARIO_SUFFIXES and not p.name.startswith(".")
+            p
+            for p in target.iterdir()
+            if p.is_file() and p.suffix in SCENARIO_SUFFIXES and not p.name.startswith(".")
         )
         if not files:
-            raise ScenarioError([f"{target}: no scenario files ({', '.join('*' + s for s in SCENARIO_SUFFIXES)}) in this folder"])
+            raise ScenarioError(
+                [
+                    f"{target}: no scenario files ({', '.join('*' + s for s in SCENARIO_SUFFIXES)}) in this folder"
+                ]
+            )
         return files
     if not target.exists():
         raise ScenarioError([f"{target}: no such scenario file or folder"])
@@ -60,7 +66,9 @@ def load_all(paths: Sequence[Path]) -> list[ScenarioFile]:
     names: dict[str, Path] = {}
     for scenario in scenarios:
         if scenario.name in names:
-            problems.append(f"{scenario.path}: another scenario has the name {scenario.name!r} ({names[scenario.name]})")
+            problems.append(
+                f"{scenario.path}: another scenario has the name {scenario.name!r} ({names[scenario.name]})"
+            )
         names[scenario.name] = scenario.path
     if problems:
         raise ScenarioError(problems)
@@ -93,7 +101,9 @@ def _outcome(scenario: ScenarioFile, index: int, result: RunResult | None, error
     if result is not None:
         outcome.trajectories = result.trajectories
         outcome.golden = result.golden
-        outcome.summary = {name: result.metrics.get("trajectories", {}).get(name, {}) for name in result.trajectories}
+        outcome.summary = {
+            name: result.metrics.get("trajectories", {}).get(name, {}) for name in result.trajectories
+        }
         outcome.warnings = result.warnings
         outcome.files = result.files
         outcome.seconds = result.seconds
@@ -119,8 +129,10 @@ def _pool_job(path: str, index: int, out: str | None) -> JobOutcome:
         return JobOutcome(Path(path).stem, "", "", 0, error="; ".join(err.problems))
     try:
         return _run_job(scenario, index, None if out is None else Path(out))
-    except Exception as err:  # noqa: BLE001 - a bug in a worker: report it instead of a pickling failure
-        return JobOutcome(scenario.name, "", "", 0, error=f"internal error: {err!r}\n{traceback.format_exc()}")
+    except Exception as err:
+        return JobOutcome(
+            scenario.name, "", "", 0, error=f"internal error: {err!r}\n{traceback.format_exc()}"
+        )
 
 
 def _progress(console: Console) -> Progress:
@@ -166,7 +178,9 @@ def execute(
                     k = futures[future]
                     outcomes[k] = future.result()
                     progress.advance(task, sizes[k])
-                    progress.update(task, description=f"done: {outcomes[k].scenario} {outcomes[k].label}".strip())
+                    progress.update(
+                        task, description=f"done: {outcomes[k].scenario} {outcomes[k].label}".strip()
+                    )
     return [o for o in outcomes if o is not None]
 
 
@@ -232,8 +246,11 @@ def run_command(
     if not quiet:
         _warn(errors, outcomes)
     _errors(errors, outcomes)
-    if len(outcomes) == 1 and not batch and not outcomes[0].error:
-        _print_single(console, outcomes[0], destinations[outcomes[0].scenario], moved.get(outcomes[0].scenario))
+    if len(outcomes) == 1 and not batch:
+        if not outcomes[0].error:
+            _print_single(
+                console, outcomes[0], destinations[outcomes[0].scenario], moved.get(outcomes[0].scenario)
+            )
     else:
         _print_batch(console, outcomes, destinations, moved)
     return 2 if failed else 0
@@ -245,10 +262,17 @@ def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
     from kinesynth.trajectory import _atomic_write
 
     rows = [
-        {"sweep_point": o.label, "folder": o.variant, "seconds": round(o.seconds, 3), "trajectories": o.summary}
+        {
+            "sweep_point": o.label,
+            "folder": o.variant,
+            "seconds": round(o.seconds, 3),
+            "trajectories": o.summary,
+        }
         for o in outcomes
     ]
-    data = (json.dumps({"scenario": outcomes[0].scenario, "runs": rows}, indent=2, default=str) + "\n").encode()
+    data = (
+        json.dumps({"scenario": outcomes[0].scenario, "runs": rows}, indent=2, default=str) + "\n"
+    ).encode()
     _atomic_write(folder / "metrics.json", lambda fh: fh.write(data))
 
 
@@ -303,7 +327,11 @@ def _print_batch(
     table.add_column("results")
     for outcome in outcomes:
         durations = [m.get("duration_s", 0.0) for m in outcome.summary.values()]
-        folder = destinations[outcome.scenario] / outcome.variant if outcome.variant else destinations[outcome.scenario]
+        folder = (
+            destinations[outcome.scenario] / outcome.variant
+            if outcome.variant
+            else destinations[outcome.scenario]
+        )
         table.add_row(
             Text(outcome.scenario),
             Text(outcome.label),

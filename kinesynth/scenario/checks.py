@@ -105,7 +105,7 @@ class _Context:
         if product is None or product.kind not in kinds:
             known = [n for n, p in self.products.items() if p.kind in kinds]
             listing = ", ".join(map(repr, known)) if known else "none yet"
-            self.add(loc, f"no {what} named {name!r} before this step; {what}s so far: {listing}")
+            self.add(loc, f"no {what} named {name!r} before this step; {what} names so far: {listing}")
             return None
         return name
 
@@ -167,10 +167,15 @@ class _Context:
             return None
         first = normal.split("/")[0]
         if normal in RESERVED_FILES or first == TRAJECTORY_FOLDER:
-            self.add(loc, f"{file!r} is written by every run (metrics.json, scenario.yaml, trajectories/); use another name")
+            self.add(
+                loc,
+                f"{file!r} is written by every run (metrics.json, scenario.yaml, trajectories/); use another name",
+            )
             return None
         if normal in self.outputs:
-            self.add(loc, f"file {file!r} is already written by step {self.outputs[normal][1]}; use another name")
+            self.add(
+                loc, f"file {file!r} is already written by step {self.outputs[normal][1]}; use another name"
+            )
             return None
         self.outputs[normal] = (loc, loc[1])
         return normal
@@ -194,7 +199,9 @@ def cross_check(scenario: ScenarioFile, model: Scenario) -> list[str]:
             product = context.products.get(name)
             if product is None or product.kind not in ("trajectory", "motion"):
                 known = [n for n, p in context.products.items() if p.kind in ("trajectory", "motion")]
-                context.add(("golden", i), f"no trajectory named {name!r}; trajectories: {', '.join(known) or 'none'}")
+                context.add(
+                    ("golden", i), f"no trajectory named {name!r}; trajectories: {', '.join(known) or 'none'}"
+                )
     return context.problems
 
 
@@ -225,7 +232,9 @@ def _demonstrations(c: _Context, loc: tuple, index: int, spec: DemonstrationsSpe
         source = "files"
         rows = spec.adverbs or []
         if len(rows) != len(spec.files):
-            c.add((*loc, "adverbs"), f"give one adverb row per file: {len(spec.files)} files, {len(rows)} rows")
+            c.add(
+                (*loc, "adverbs"), f"give one adverb row per file: {len(spec.files)} files, {len(rows)} rows"
+            )
         count, width = len(spec.files), _width(c, loc, [list(r) for r in rows], ("adverbs",))
         kinds = tuple(spec.adverb_units or ("none",) * width)
     else:
@@ -239,7 +248,10 @@ def _demonstrations(c: _Context, loc: tuple, index: int, spec: DemonstrationsSpe
     if count == 0:
         c.add(loc, "an example set needs at least one example")
     if spec.adverb_units is not None and width and len(spec.adverb_units) != width:
-        c.add((*loc, "adverb_units"), f"give one unit kind per adverb: {width} adverbs, {len(spec.adverb_units)} kinds")
+        c.add(
+            (*loc, "adverb_units"),
+            f"give one unit kind per adverb: {width} adverbs, {len(spec.adverb_units)} kinds",
+        )
     c.define(loc, spec.name, Product("examples", index, adverbs=width or len(kinds), source=source))
 
 
@@ -256,7 +268,9 @@ def _width(c: _Context, loc: tuple, rows: list[list[float]], where: tuple, leaf:
     for i, row in enumerate(rows):
         if len(row) != width:
             here = (*loc, *where, i) + ((leaf,) if leaf else ())
-            c.add(here, f"every example needs the same number of adverbs: {len(row)} here, {width} in the first")
+            c.add(
+                here, f"every example needs the same number of adverbs: {len(row)} here, {width} in the first"
+            )
     return width
 
 
@@ -274,7 +288,11 @@ def _fit_verb(c: _Context, loc: tuple, index: int, spec: FitVerbSpec) -> None:
             )
     for i, frame in enumerate(spec.chain or []):
         c.frame((*loc, "chain", i), frame)
-    c.define(loc, spec.name, Product("verb", index, adverbs=adverbs, source=c.products[name].source if name else ""))
+    c.define(
+        loc,
+        spec.name,
+        Product("verb", index, adverbs=adverbs, source=c.products[name].source if name else ""),
+    )
 
 
 def _generate(c: _Context, loc: tuple, index: int, spec: GenerateSpec) -> None:
@@ -287,7 +305,10 @@ def _generate(c: _Context, loc: tuple, index: int, spec: GenerateSpec) -> None:
     if spec.truth:
         source = c.products[name].source if name is not None else ""
         if source and source != "teacher":
-            c.add((*loc, "truth"), "'truth' needs examples from the simulated teacher (demonstrations with 'teacher')")
+            c.add(
+                (*loc, "truth"),
+                "'truth' needs examples from the simulated teacher (demonstrations with 'teacher')",
+            )
         c.define(loc, f"{spec.name}_truth", Product("trajectory", index))
 
 
@@ -301,7 +322,10 @@ def _edit_posture(c: _Context, loc: tuple, index: int, spec: EditPostureSpec) ->
     count = c.products[name].keyframes if name is not None else 0
     for i, edit in enumerate(spec.edits):
         if name is not None and edit.keyframe >= count:
-            c.add((*loc, "edits", i, "keyframe"), f"motion {name!r} has keyframes 0 to {count - 1}, got {edit.keyframe}")
+            c.add(
+                (*loc, "edits", i, "keyframe"),
+                f"motion {name!r} has keyframes 0 to {count - 1}, got {edit.keyframe}",
+            )
         for part in ("set", "add"):
             for joint in getattr(edit, part):
                 c.joint((*loc, "edits", i, part, joint), joint)
@@ -326,7 +350,9 @@ def _project(c: _Context, loc: tuple, index: int, spec: ProjectSpec) -> None:
 def _time(c: _Context, loc: tuple, index: int, spec: TimeSpec) -> None:
     c.ref((*loc, "input"), spec.input, ("trajectory", "motion"), "trajectory")
     if spec.torque and c.robot is not None and c.robot.has_floating_base:
-        c.add((*loc, "torque"), f"torque limits need a fixed-base robot; {c.robot.name!r} has a floating base")
+        c.add(
+            (*loc, "torque"), f"torque limits need a fixed-base robot; {c.robot.name!r} has a floating base"
+        )
     c.define(loc, spec.name, Product("trajectory", index))
 
 

@@ -30,7 +30,17 @@ __all__ = ["MAX_PANELS", "centroid_figure", "joints_figure", "moving_joints", "s
 MAX_PANELS = 16
 #: a joint that moves less than this (rad or m, about half a degree) over every plotted trajectory is left out by default
 STILL = 1e-2
-EXAMPLE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+EXAMPLE_COLOURS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+    "#bcbd22",
+)
 
 
 def moving_joints(trajectories: Sequence[Trajectory], limit: int = MAX_PANELS) -> list[str]:
@@ -115,7 +125,9 @@ def joints_figure(
 
 
 def centroid_figure(
-    examples: Sequence[tuple[str, np.ndarray, np.ndarray, Sequence[float], bool]], title: str, length: tuple[float, str]
+    examples: Sequence[tuple[str, np.ndarray, np.ndarray, Sequence[float], bool]],
+    title: str,
+    length: tuple[float, str],
 ) -> Figure:
     """Panels per example: (label, times, centroid distance (m), keytimes (s), kept)."""
     figure, axes = _figure(len(examples), title)

@@ -79,7 +79,11 @@ def compare(
         base = {"scenario": scenario, "variant": variant, "trajectory": name, "samples": traj.n_samples}
         if not path.is_file():
             rows.append(
-                Comparison(**base, status=STATUS_REGRESSION, detail="no golden trajectory; run check --update to add it")
+                Comparison(
+                    **base,
+                    status=STATUS_REGRESSION,
+                    detail="no golden trajectory; run check --update to add it",
+                )
             )
             continue
         try:
@@ -110,7 +114,10 @@ def _compare_one(
         extra = sorted(set(traj.joint_names) - set(golden.joint_names))
         gone = sorted(set(golden.joint_names) - set(traj.joint_names))
         return Comparison(
-            **base, **tolerance, status=STATUS_REGRESSION, detail=f"joints differ: new {extra[:3]}, missing {gone[:3]}"
+            **base,
+            **tolerance,
+            status=STATUS_REGRESSION,
+            detail=f"joints differ: new {extra[:3]}, missing {gone[:3]}",
         )
     golden = golden.select(traj.joint_names)
     detail = []
@@ -133,7 +140,9 @@ def _compare_one(
     rms = np.sqrt(np.mean(difference**2, axis=0))
     rms_worst = float(rms.max())
     if worst > position_tol:
-        detail.append(f"max deviation {worst:.3g} at joint {traj.joint_names[j]!r} (tolerance {position_tol:.3g})")
+        detail.append(
+            f"max deviation {worst:.3g} at joint {traj.joint_names[j]!r} (tolerance {position_tol:.3g})"
+        )
     if rms_worst > rms_tol:
         detail.append(f"RMS deviation {rms_worst:.3g} at joint {traj.joint_names[int(np.argmax(rms))]!r}")
     return Comparison(

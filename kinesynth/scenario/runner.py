@@ -55,7 +55,6 @@ from kinesynth.scenario.schema import (
     TimeSpec,
     Variant,
     check_output,
-    resolve_input,
 )
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.trajectory import Trajectory, _atomic_write
@@ -67,6 +66,8 @@ DISTANCE_HORIZON = 0.2
 #: at most this many samples of a trajectory are checked for collision distances
 DISTANCE_SAMPLES = 120
 PREVIOUS_SUFFIX = ".previous"
+#: set this environment variable to see the traceback of an internal error in a step
+TRACEBACK_VARIABLE = "KINESYNTH_TRACEBACK"
 MARKER = "metrics.json"
 
 
@@ -99,7 +100,8 @@ class RunResult:
     variant: Variant
     trajectories: dict[str, Trajectory]
     golden: list[str]
-    metrics: dict[str, Any]
+    metrics: dict[str, Any]  #: the content of metrics.json (empty without an output folder)
+    steps: list[dict[str, Any]]  #: what each step did (metrics.json's "steps")
     files: list[str]
     warnings: list[str]
     seconds: float
@@ -211,6 +213,14 @@ class _Run:
                 raise ScenarioRunError(
                     f"{self.scenario.problem(('steps', index, kind), f'cannot write: {err.strerror or err}')}"
                 ) from err
+            except Exception as err:
+                if os.environ.get(TRACEBACK_VARIABLE):
+                    raise
+                message = (
+                    f"step {kind!r} failed with an internal error: {type(err).__name__}: {_one_line(err)} "
+                    f"(set {TRACEBACK_VARIABLE}=1 for the traceback)"
+                )
+                raise ScenarioRunError(self.scenario.problem(("steps", index, kind), message)) from err
         messages = [
             _one_line(str(w.message))
             for w in caught
@@ -250,7 +260,9 @@ class _Run:
             }
         out["worst_limit_ratio"] = limits
         full = self.full(traj)
-        picks = np.unique(np.linspace(0, traj.n_samples - 1, min(traj.n_samples, DISTANCE_SAMPLES)).astype(int))
+        picks = np.unique(
+            np.linspace(0, traj.n_samples - 1, min(traj.n_samples, DISTANCE_SAMPLES)).astype(int)
+        )
         best = (np.inf, None, 0.0)
         for k in picks:
             d = robot.collision_distances(full.positions[k], max_distance=DISTANCE_HORIZON)
@@ -260,7 +272,7 @@ class _Run:
             "distance_m": None if not np.isfinite(best[0]) else float(best[0]),
             "pair": list(best[1]) if best[1] else None,
             "time_s": best[2],
-            "samples_checked": int(len(picks)),
+            "samples_checked": len(picks),
         }
         return out
 
@@ -269,7 +281,9 @@ class _Run:
 # Step implementations: each returns the step's metrics (SI)
 # ----------------------------------------------------------------------------------------------------
 def _adverbs_si(run: _Run, rows: list[list[float]], kinds: tuple[str, ...]) -> np.ndarray:
-    return np.array([[run.units.convert(kind, v) for kind, v in zip(kinds, row, strict=True)] for row in rows])
+    return np.array(
+        [[run.units.convert(kind, v) for kind, v in zip(kinds, row, strict=True)] for row in rows]
+    )
 
 
 def _demonstrations(run: _Run, spec: DemonstrationsSpec) -> dict[str, Any]:
@@ -293,7 +307,9 @@ def _demonstrations(run: _Run, spec: DemonstrationsSpec) -> dict[str, Any]:
             traj = Trajectory.load(path)
             unknown = [n for n in traj.joint_names if n not in run.robot.joint_names]
             if unknown:
-                raise KinesynthError(f"{path.name}: joints {unknown[:4]} are not joints of robot {run.robot.name!r}")
+                raise KinesynthError(
+                    f"{path.name}: joints {unknown[:4]} are not joints of robot {run.robot.name!r}"
+                )
             trajectories.append(traj)
         examples = ExampleSet(trajectories, adverbs, kinds, "files")
     else:
@@ -392,7 +408,11 @@ def _generate(run: _Run, spec: GenerateSpec) -> dict[str, Any]:
         example = examples.trajectories[matches[0]]
         rms = motion.rms(example) if np.isclose(example.duration, motion.duration, atol=1e-9) else None
         if rms is not None:
-            detail["rms_vs_example"] = {"example": matches[0], "per_joint_rad": rms.tolist(), "max_rad": float(rms.max())}
+            detail["rms_vs_example"] = {
+                "example": matches[0],
+                "per_joint_rad": rms.tolist(),
+                "max_rad": float(rms.max()),
+            }
     if examples.teacher is not None and not (
         examples.teacher == "bicep_curl" and not (adverbs[0] >= 1 and float(adverbs[0]).is_integer())
     ):
@@ -406,8 +426,12 @@ def _generate(run: _Run, spec: GenerateSpec) -> dict[str, Any]:
             "ground_truth_duration_s": truth.duration,
         }
     if spec.truth and truth is not None:
-        run.add_trajectory(f"{spec.name}_truth", truth, {"made_by": "generate (the teacher's noise-free motion)"})
-    run.add_trajectory(spec.name, motion, {"made_by": "generate", **{k: detail[k] for k in detail if k.startswith("rms")}})
+        run.add_trajectory(
+            f"{spec.name}_truth", truth, {"made_by": "generate (the teacher's noise-free motion)"}
+        )
+    run.add_trajectory(
+        spec.name, motion, {"made_by": "generate", **{k: detail[k] for k in detail if k.startswith("rms")}}
+    )
     return detail
 
 
@@ -417,7 +441,11 @@ def _keyframes(run: _Run, spec: KeyframesSpec) -> dict[str, Any]:
     run.latest["motion"] = spec.name
     traj = motion.sample(spec.rate_hz)
     run.add_trajectory(spec.name, traj, {"made_by": "keyframes"})
-    return {"keyframes": motion.n_keyframes, "duration_s": motion.duration, "interpolation": spec.interpolation}
+    return {
+        "keyframes": motion.n_keyframes,
+        "duration_s": motion.duration,
+        "interpolation": spec.interpolation,
+    }
 
 
 def _edit_posture(run: _Run, spec: EditPostureSpec) -> dict[str, Any]:
@@ -440,7 +468,12 @@ def _edit_posture(run: _Run, spec: EditPostureSpec) -> dict[str, Any]:
         for name, value in edit.add.items():
             delta[robot.joint_index(name)] += run.joint_value(name, value)
         result = apply_edit(
-            robot, q, delta, margin=run.units.to_length(spec.margin), fixed_frames=tuple(frames), balance=spec.balance
+            robot,
+            q,
+            delta,
+            margin=run.units.to_length(spec.margin),
+            fixed_frames=tuple(frames),
+            balance=spec.balance,
         )
         postures[edit.keyframe] = result.q
         achieved = result.q - q
@@ -544,7 +577,9 @@ def _time(run: _Run, spec: TimeSpec) -> dict[str, Any]:
 
 def _export(run: _Run, spec: ExportSpec) -> dict[str, Any]:
     source, traj = run.trajectory(spec.trajectory)
-    relative = check_output(spec.file, [EXPORT_FORMATS[spec.format]] if spec.format else [".csv", ".json", ".npz"])
+    relative = check_output(
+        spec.file, [EXPORT_FORMATS[spec.format]] if spec.format else [".csv", ".json", ".npz"]
+    )
     if run.out is not None:
         run.write(relative, lambda path: traj.save(path, format=spec.format))
     return {"trajectory": source, "file": relative, "format": spec.format or Path(relative).suffix[1:]}
@@ -601,7 +636,12 @@ def _default_title(run: _Run, kind: str, names: list[str], examples: str | None)
 
 def _centroid_figure(run: _Run, name: str, spec: PlotSpec) -> Any:
     from kinesynth.scenario import plots
-    from kinesynth.synthesis.segmentation import ChainKinematics, SegmentationSettings, segment, select_examples
+    from kinesynth.synthesis.segmentation import (
+        ChainKinematics,
+        SegmentationSettings,
+        segment,
+        select_examples,
+    )
 
     examples = run.examples[name]
     fitted = [verb for verb, source in run.verbs.values() if source == name]
@@ -613,8 +653,12 @@ def _centroid_figure(run: _Run, name: str, spec: PlotSpec) -> Any:
         keytimes = [list(k) for k in report.keytimes]
         kept = set(report.kept)
     else:
-        indices = segment(kinematics, [(t.times, t.positions) for t in examples.trajectories], SegmentationSettings())
-        keytimes = [list(t.times[i] - t.start_time) for t, i in zip(examples.trajectories, indices, strict=True)]
+        indices = segment(
+            kinematics, [(t.times, t.positions) for t in examples.trajectories], SegmentationSettings()
+        )
+        keytimes = [
+            list(t.times[i] - t.start_time) for t, i in zip(examples.trajectories, indices, strict=True)
+        ]
         kept = set(select_examples([len(k) for k in keytimes]).kept)
     panels = []
     for i, traj in enumerate(examples.trajectories):
@@ -623,7 +667,10 @@ def _centroid_figure(run: _Run, name: str, spec: PlotSpec) -> Any:
         panels.append((label, traj.times - traj.start_time, distance, keytimes[i], i in kept))
     from kinesynth.scenario.schema import LENGTH_UNITS
 
-    title = spec.title or f"{run.scenario.name} ({run.robot.name}): kinematic centroid of {name!r} and its keytimes"
+    title = (
+        spec.title
+        or f"{run.scenario.name} ({run.robot.name}): kinematic centroid of {name!r} and its keytimes"
+    )
     return plots.centroid_figure(panels, title, (1.0 / LENGTH_UNITS[run.units.length], run.units.length))
 
 
@@ -641,10 +688,22 @@ def _animate(run: _Run, spec: AnimateSpec) -> dict[str, Any]:
         f"{source} on {run.robot.name} · {traj.duration:.2f} s · drag to orbit, Open Controls › Animations to pause"
     )
     page = animation.animation_page(
-        run.robot, traj, fps=spec.fps, geometry=spec.geometry, fill=fill, repeat=spec.repeat, title=title, caption=caption
+        run.robot,
+        traj,
+        fps=spec.fps,
+        geometry=spec.geometry,
+        fill=fill,
+        repeat=spec.repeat,
+        title=title,
+        caption=caption,
     )
     run.write(relative, lambda path: animation.write_animation(path, page))
-    return {"file": relative, "trajectory": source, "bytes": len(page.encode("utf-8")), "geometry": spec.geometry}
+    return {
+        "file": relative,
+        "trajectory": source,
+        "bytes": len(page.encode("utf-8")),
+        "geometry": spec.geometry,
+    }
 
 
 STEPS: dict[str, Callable[[_Run, Any], dict[str, Any]]] = {
@@ -679,7 +738,9 @@ def run_variant(
     run = _Run(scenario, variant, model, out, progress)
     for index, (kind, spec) in enumerate(model.step_specs):
         if progress is not None:
-            progress(f"{scenario.name}{' [' + variant.label + ']' if variant.values else ''}: step {index} {kind}")
+            progress(
+                f"{scenario.name}{' [' + variant.label + ']' if variant.values else ''}: step {index} {kind}"
+            )
         run.run_step(index, kind, spec)
     golden = list(model.golden) if model.golden is not None else list(run.order)
     metrics: dict[str, Any] = {}
@@ -687,7 +748,9 @@ def run_variant(
         if progress is not None:
             progress(f"{scenario.name}: metrics")
         for name in run.order:
-            run.trajectory_metrics.setdefault(name, {}).update(run.trajectory_report(name, run.trajectories[name]))
+            run.trajectory_metrics.setdefault(name, {}).update(
+                run.trajectory_report(name, run.trajectories[name])
+            )
         for name in run.order:
             traj = run.trajectories[name]
             run.write(f"{TRAJECTORY_FOLDER}/{name}.csv", traj.save)
@@ -702,6 +765,7 @@ def run_variant(
         trajectories={name: run.trajectories[name] for name in run.order},
         golden=golden,
         metrics=metrics,
+        steps=run.step_metrics,
         files=list(run.files),
         warnings=list(run.warnings),
         seconds=time.perf_counter() - started,

@@ -123,9 +123,9 @@ class Spec(BaseModel):
                     close = difflib.get_close_matches(str(key), allowed, n=1)
                     raise PydanticCustomError(
                         "unknown_key",
-                        "unknown key {key!r}{hint}; allowed keys: {allowed}",
+                        "unknown key {key}{hint}; allowed keys: {allowed}",
                         {
-                            "key": key,
+                            "key": repr(key),
                             "hint": f" (did you mean {close[0]!r}?)" if close else "",
                             "allowed": ", ".join(allowed),
                         },
@@ -167,9 +167,12 @@ class Units(Spec):
 class Tolerances(Spec):
     """How far a regenerated trajectory may be from its golden one (scenario units)."""
 
-    position: PositiveFloat | None = None  #: max |deviation| per sample and joint (units.angle; default 1e-6 rad)
-    rms: PositiveFloat | None = None  #: RMS deviation per joint (units.angle; default: ``position``)
-    time: PositiveFloat | None = None  #: max |deviation| of the sample times (units.time; default 1e-6 s)
+    #: max |deviation| over samples and joints (units.angle; default 1e-6 rad)
+    position: PositiveFloat | None = None
+    #: RMS deviation of each joint (units.angle; default: ``position``)
+    rms: PositiveFloat | None = None
+    #: max |deviation| of the sample times (units.time; default 1e-6 s)
+    time: PositiveFloat | None = None
 
     DEFAULT_POSITION: ClassVar[float] = 1e-6
     DEFAULT_TIME: ClassVar[float] = 1e-6
@@ -240,11 +243,15 @@ class DemonstrationsSpec(Spec):
             )
         if self.examples is None and self.adverbs is None:
             raise PydanticCustomError(
-                "missing_adverbs", "'adverbs' is required with {source!r}: one row per example", {"source": sources[0]}
+                "missing_adverbs",
+                "'adverbs' is required with {source!r}: one row per example",
+                {"source": sources[0]},
             )
         if self.examples is not None and self.adverbs is not None:
             raise PydanticCustomError(
-                "adverbs_twice", "with 'examples' each example gives its own 'adverbs'; remove the list 'adverbs'", {}
+                "adverbs_twice",
+                "with 'examples' each example gives its own 'adverbs'; remove the list 'adverbs'",
+                {},
             )
         if self.teacher is not None and self.adverb_units is not None:
             raise PydanticCustomError(
@@ -442,9 +449,9 @@ class Scenario(Spec):
         close = difflib.get_close_matches(value, list_robots(), n=1)
         raise PydanticCustomError(
             "unknown_robot",
-            "unknown robot {robot!r}{hint}; built-in robots: {names}, or the path of a .urdf file",
+            "unknown robot {robot}{hint}; built-in robots: {names}, or the path of a .urdf file",
             {
-                "robot": value,
+                "robot": repr(value),
                 "hint": f" (did you mean {close[0]!r}?)" if close else "",
                 "names": ", ".join(list_robots()),
             },
@@ -471,20 +478,22 @@ def resolve_input(base: Path, value: str) -> Path:
     if path.is_absolute():
         raise PydanticCustomError(
             "path_outside",
-            "absolute path {path!r}: paths in a scenario are relative to its folder and stay inside it",
-            {"path": value},
+            "absolute path {path}: paths in a scenario are relative to its folder and stay inside it",
+            {"path": repr(value)},
         )
     folder = base.resolve()
     full = (folder / path).resolve()
     if not full.is_relative_to(folder):
         raise PydanticCustomError(
             "path_outside",
-            "path {path!r} leaves the scenario's folder {folder}; paths must stay inside it",
-            {"path": value, "folder": str(base)},
+            "path {path} leaves the scenario's folder {folder}; paths must stay inside it",
+            {"path": repr(value), "folder": str(base)},
         )
     if not full.is_file():
         raise PydanticCustomError(
-            "path_missing", "no file {path!r} in the scenario's folder {folder}", {"path": value, "folder": str(base)}
+            "path_missing",
+            "no file {path} in the scenario's folder {folder}",
+            {"path": repr(value), "folder": str(base)},
         )
     return full
 
@@ -557,7 +566,8 @@ def read_yaml(path: Path) -> tuple[Any, yaml.Node]:
     except IsADirectoryError:
         raise ScenarioError([f"{shown}: is a folder, not a scenario file"]) from None
     except UnicodeDecodeError as err:
-        raise ScenarioError([f"{shown}: not UTF-8 text ({err.reason} at byte {err.start})"]) from None
+        line = err.object[: err.start].count(b"\n") + 1
+        raise ScenarioError([f"{shown}:{line}: not UTF-8 text ({err.reason} at byte {err.start})"]) from None
     except OSError as err:
         raise ScenarioError([f"{shown}: cannot read: {err.strerror or err}"]) from None
     loader = _Loader(text)
@@ -638,7 +648,8 @@ def node_at(root: yaml.Node, loc: Sequence[Any], key: bool = False) -> yaml.Node
         last = depth == len(loc) - 1
         if isinstance(node, yaml.MappingNode):
             match = next(
-                ((k, v) for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(part)), None
+                ((k, v) for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(part)),
+                None,
             )
             if match is None:
                 return node
@@ -662,7 +673,7 @@ def _message(error: dict) -> tuple[tuple, str, bool]:
     ctx = error.get("ctx") or {}
     value = error.get("input")
     if kind == "unknown_key":
-        return (*loc, ctx["key"]), error["msg"], True
+        return (*loc, ctx["key"][1:-1] if isinstance(ctx["key"], str) else ctx["key"]), error["msg"], True
     if kind == "missing":
         return loc, f"missing required key {loc[-1]!r}", False
     if kind == "unknown_step":
@@ -673,19 +684,27 @@ def _message(error: dict) -> tuple[tuple, str, bool]:
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             return loc, f"unknown step type {name!r}{hint}; step types: {steps}", False
         if isinstance(value, dict):
-            return loc, (
-                f"a step is a mapping with one key, the step type, got keys {list(value)}; step types: {steps} "
-                "(check the indentation of the step's fields)"
-            ), False
+            return (
+                loc,
+                (
+                    f"a step is a mapping with one key, the step type, got keys {list(value)}; step types: {steps} "
+                    "(check the indentation of the step's fields)"
+                ),
+                False,
+            )
         return loc, f"a step is a mapping with one key, the step type ({steps}); got {_shown(value)}", False
-    message = error["msg"]
+    message = re.sub(r" or instance of \w+", " (a mapping)", error["msg"])
     message = message[0].lower() + message[1:] if message else message
-    if kind.endswith("_type") or kind in ("literal_error", "string_pattern_mismatch") or kind.startswith(
-        ("greater", "less", "too_", "finite", "int_", "float_")
+    if (
+        kind.endswith("_type")
+        or kind in ("literal_error", "string_pattern_mismatch")
+        or kind.startswith(("greater", "less", "too_", "finite", "int_", "float_"))
     ):
         message = f"{message}, got {_shown(value)}"
     if kind == "string_pattern_mismatch":
-        message = f"names use letters, digits, '_', '-' and '.', starting with a letter or '_', got {_shown(value)}"
+        message = (
+            f"names use letters, digits, '_', '-' and '.', starting with a letter or '_', got {_shown(value)}"
+        )
     return loc, message, False
 
 
@@ -714,7 +733,9 @@ class Variant:
 
 
 def _scalar(value: Any) -> bool:
-    return isinstance(value, str | int | float | bool) and not (isinstance(value, float) and not math.isfinite(value))
+    return isinstance(value, str | int | float | bool) and not (
+        isinstance(value, float) and not math.isfinite(value)
+    )
 
 
 def _sweep_points(path: Path, root: yaml.Node, sweep: Any) -> list[Variant]:
@@ -730,7 +751,9 @@ def _sweep_points(path: Path, root: yaml.Node, sweep: Any) -> list[Variant]:
         for name, values in sweep.items():
             where = f"{path}:{_line(node_at(root, ('sweep', name)))}: sweep.{name}"
             if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-                problems.append(f"{where}: variable names are identifiers (letters, digits, '_'), got {name!r}")
+                problems.append(
+                    f"{where}: variable names are identifiers (letters, digits, '_'), got {name!r}"
+                )
             elif not isinstance(values, list) or not values:
                 problems.append(f"{where}: a non-empty list of values, got {_shown(values)}")
             elif not all(_scalar(v) for v in values):
@@ -744,7 +767,9 @@ def _sweep_points(path: Path, root: yaml.Node, sweep: Any) -> list[Variant]:
     grid = list(itertools.product(*(sweep[n] for n in names)))
     if len(grid) > MAX_SWEEP_POINTS:
         raise ScenarioError(
-            [f"{path}:{_line(node_at(root, ('sweep',)))}: sweep: {len(grid)} points, more than {MAX_SWEEP_POINTS}"]
+            [
+                f"{path}:{_line(node_at(root, ('sweep',)))}: sweep: {len(grid)} points, more than {MAX_SWEEP_POINTS}"
+            ]
         )
     variants = []
     for point in grid:
@@ -761,7 +786,9 @@ def _slug(value: Any) -> str:
 
 def _substitute(value: Any, values: dict[str, Any], loc: tuple, unknown: list[tuple[tuple, str]]) -> Any:
     if isinstance(value, dict):
-        return {k: _substitute(v, values, (*loc, k), unknown) for k, v in value.items() if k != "sweep" or loc}
+        return {
+            k: _substitute(v, values, (*loc, k), unknown) for k, v in value.items() if k != "sweep" or loc
+        }
     if isinstance(value, list):
         return [_substitute(v, values, (*loc, i), unknown) for i, v in enumerate(value)]
     if isinstance(value, str) and "${" in value:
@@ -817,7 +844,9 @@ def load_scenario(path: str | os.PathLike[str], check_robot: bool = True) -> Sce
     models: list[tuple[Variant, Scenario]] = []
     for variant in variants:
         unknown: list[tuple[tuple, str]] = []
-        resolved = _substitute(data, variant.values, (), unknown) if variant.values or "${" in str(data) else data
+        resolved = (
+            _substitute(data, variant.values, (), unknown) if variant.values or "${" in str(data) else data
+        )
         if variant.values:
             resolved["sweep"] = data.get("sweep")
         if unknown:
@@ -835,7 +864,9 @@ def load_scenario(path: str | os.PathLike[str], check_robot: bool = True) -> Sce
             where = f"(sweep point {variant.label}) " if variant.values and len(variants) > 1 else ""
             lines = format_errors(file, root, err.errors(include_url=False), where)
             extra = len(lines) - MAX_ERRORS
-            raise ScenarioError(lines[:MAX_ERRORS] + ([f"{file}: ... and {extra} more"] if extra > 0 else [])) from None
+            raise ScenarioError(
+                lines[:MAX_ERRORS] + ([f"{file}: ... and {extra} more"] if extra > 0 else [])
+            ) from None
         models.append((variant, model))
     scenario = ScenarioFile(file, file.stem, root, data, models)
     if check_robot:

@@ -208,7 +208,7 @@ def collision_block(
 
 def segments(flags: np.ndarray, window: int) -> list[range]:
     """Contiguous runs of samples within ``window`` samples of a flagged one."""
-    near = np.convolve(flags.astype(float), np.ones(2 * window + 1), mode="same") > 0
+    near = np.convolve(flags.astype(float), np.ones(2 * window + 1))[window : window + len(flags)] > 0
     edges = np.flatnonzero(np.diff(np.concatenate([[0], near.astype(int), [0]])))
     return [range(start, stop) for start, stop in zip(edges[::2], edges[1::2], strict=True)]
 

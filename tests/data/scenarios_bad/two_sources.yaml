@@ -3,5 +3,7 @@ robot: isac_arm
 steps:
   - demonstrations:
       teacher: reach
-      files: [a.csv]
       adverbs: [[9, 30, 65]]
+      examples:
+        - adverbs: [1]
+          keyframes: [{time: 0}, {time: 1}]
