@@ -36,7 +36,7 @@ from kinesynth.solvers.qp import (
 )
 
 #: Pairs closer than ``margin + ACTIVATION`` get a linearised row (m).
-ACTIVATION = 0.02
+ACTIVATION = 0.01
 #: Linearised rows ask for this much more than the margin, room for the curvature of the distance (m).
 LINEARISATION_BUFFER = 5e-4
 #: Accepted shortfall of a true distance below the margin after the SQP (m).
