@@ -270,17 +270,6 @@ def sweep_radii(
     return out
 
 
-def normals(distance: np.ndarray, point1: np.ndarray, point2: np.ndarray, results: list) -> np.ndarray:
-    """coal's normals from body 1 to body 2: the witness points' direction, signed by the distance
-    (read from coal only for pairs in contact, where the points coincide)."""
-    gap = point2 - point1
-    length = np.linalg.norm(gap, axis=1)
-    out = gap * (np.sign(distance) / np.maximum(length, 1e-300))[:, None]
-    for k in np.flatnonzero(length < 1e-9):
-        out[k] = results[k].normal
-    return out
-
-
 class CollisionChecker:
     """Distances of the active pairs of a convex collision model, with a bounding-sphere broad phase.
 
@@ -337,7 +326,7 @@ class CollisionChecker:
             distance[near] = [r.min_distance for r in results]
             point1[near] = [r.getNearestPoint1() for r in results]
             point2[near] = [r.getNearestPoint2() for r in results]
-            normal[near] = normals(distance[near], point1[near], point2[near], results)
+            normal[near] = [r.normal for r in results]
         return CollisionDistances(
             distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres
         )
