@@ -321,18 +321,23 @@ class CollisionChecker:
             spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
         point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         near = np.flatnonzero(exact)
-        results = [self.narrow_phase(k) for k in near.tolist()]
-        if results:
-            distance[near] = [r.min_distance for r in results]
-            point1[near] = [r.getNearestPoint1() for r in results]
-            point2[near] = [r.getNearestPoint2() for r in results]
-            normal[near] = [r.normal for r in results]
+        rows = self.narrow_phase(near)
+        if rows:
+            distance[near], point1[near], point2[near], normal[near] = zip(*rows, strict=True)
         return CollisionDistances(
             distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres
         )
 
-    def narrow_phase(self, k: int) -> coal.DistanceResult:
-        """coal's distance for pair ``k``, from the same initial guess at every call."""
-        request = self.requests[k]
-        request.cached_gjk_guess, request.cached_support_func_guess = self.cold_guesses[k]
-        return pin.computeDistance(self.geometry_model, self.geometry_data, k)
+    def narrow_phase(self, pairs: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
+        """coal's distance, witness points and normal of each pair, every call from the same guess."""
+        compute, model, data = pin.computeDistance, self.geometry_model, self.geometry_data
+        requests, guesses = self.requests, self.cold_guesses
+        rows = []
+        for k in pairs.tolist():
+            request = requests[k]
+            request.cached_gjk_guess, request.cached_support_func_guess = guesses[k]
+            result = compute(model, data, k)
+            rows.append(
+                (result.min_distance, result.getNearestPoint1(), result.getNearestPoint2(), result.normal)
+            )
+        return rows
