@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
+from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot
 from kinesynth.robots.support import SupportPolygon, support_polygon
 from kinesynth.solvers.qp import (
@@ -113,7 +114,6 @@ class Request:
     free_base: bool
     backend: str
     max_iterations: int
-    names: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -121,22 +121,27 @@ class Evaluation:
     """Constraint values at one configuration."""
 
     configuration: np.ndarray
-    distances: object
+    distances: CollisionDistances
     frame_errors: list[np.ndarray]
     com_xy: np.ndarray | None
     violations: tuple[str, ...]
 
 
-_WORKSPACES: weakref.WeakKeyDictionary[Robot, dict[tuple, OSQPWorkspace]] = weakref.WeakKeyDictionary()
+#: Persistent QP workspaces per robot and problem shape (OSQP's factorisation, DAQP's active set).
+_WORKSPACES: weakref.WeakKeyDictionary[Robot, dict[tuple, OSQPWorkspace | DAQPWorkspace]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
 # ------------------------------------------------------------------------------------------ inputs
 def resolve_frames(robot: Robot, fixed_frames: str | Sequence[str]) -> list[int]:
-    names = list(robot.feet) if fixed_frames == "feet" else list(fixed_frames)
-    if isinstance(fixed_frames, str) and fixed_frames != "feet":
-        names = [fixed_frames]
-    if fixed_frames == "feet" and not names:
-        raise InvalidInputError(f"robot {robot.name!r} has no feet to fix; give frame names instead")
+    """Frame ids of ``fixed_frames``: frame names, one name, or "feet" for the robot's soles."""
+    if fixed_frames == "feet":
+        if not robot.feet:
+            raise InvalidInputError(f"robot {robot.name!r} has no feet to fix; give frame names instead")
+        names = list(robot.feet)
+    else:
+        names = [fixed_frames] if isinstance(fixed_frames, str) else list(fixed_frames)
     return [robot.frame_id(name) for name in names]
 
 
