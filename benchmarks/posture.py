@@ -42,7 +42,7 @@ import pinocchio as pin
 import kinesynth as ks
 from kinesynth.errors import InfeasibleError
 from kinesynth.robots.support import SupportPolygon, support_polygon
-from kinesynth.solvers import posture
+from kinesynth.solvers import linearisation, posture
 
 try:
     from benchmarks.placo_peer import PeerResult, PlacoPeer
@@ -236,7 +236,7 @@ def placo_margin(robot: ks.Robot) -> tuple[float, str | None]:
     standing posture (pairs closer than the margin by design, whose margins ours caps at their
     clearance); then the smallest of our capped pair margins, and a note saying so."""
     standing = robot.posture("standing")
-    probe = PlacoPeer(robot, MARGIN, MARGIN + posture.ACTIVATION).solve(
+    probe = PlacoPeer(robot, MARGIN, MARGIN + linearisation.ACTIVATION).solve(
         standing, robot.to_configuration(standing)
     )
     if probe.error is None:
@@ -253,7 +253,7 @@ def placo_margin(robot: ks.Robot) -> tuple[float, str | None]:
 
 
 def make_peer(robot: ks.Robot, checks: Checks, margin: float) -> PlacoPeer:
-    trigger = MARGIN + posture.ACTIVATION
+    trigger = MARGIN + linearisation.ACTIVATION
     return PlacoPeer(robot, margin, trigger, checks.frames, checks.targets, checks.support, BALANCE_MARGIN)
 
 

@@ -8,6 +8,7 @@ import pytest
 
 import kinesynth as ks
 from kinesynth.robots.support import support_polygon
+from kinesynth.solvers import linearisation as L
 from kinesynth.solvers import posture as P
 from kinesynth.solvers.qp import DAQPWorkspace, OSQPWorkspace, solve_cvxpy
 
@@ -36,7 +37,7 @@ def assert_feasible(robot: ks.Robot, result: P.PostureResult, margin: float = MA
     q = result.q
     assert np.all(q >= robot.lower) and np.all(q <= robot.upper), "joint limits violated"
     distances = robot.collision_distances(q, base_pose=result.base_pose)  # every pair, narrow phase
-    required = robot.pair_margins(margin) - P.DISTANCE_TOLERANCE
+    required = robot.pair_margins(margin) - L.DISTANCE_TOLERANCE
     short = np.flatnonzero(distances.distance < required)
     assert not len(short), [(distances.pair_names[k], distances.distance[k]) for k in short]
 
@@ -134,8 +135,8 @@ def test_balance_moves_the_centre_of_mass_over_one_foot() -> None:
     assert left.shrunk(0.01).contains(com[:2], 1e-6)
     assert (
         "balance:support_polygon"
-        in P.evaluate(
-            *P.make_request(
+        in L.evaluate(
+            *L.make_request(
                 robot, standing, standing, MARGIN, ["left_sole_link"], True, None, None, "osqp", 50, 0.01
             )
         ).violations
@@ -145,8 +146,8 @@ def test_balance_moves_the_centre_of_mass_over_one_foot() -> None:
 def linearised_problems(robot: ks.Robot, count: int) -> list:
     problems = []
     for q in random_requests(robot, count, seed=11):
-        request, start = P.make_request(robot, q, None, MARGIN, (), False, None, None, "osqp", 50, 0.01)
-        problems.append(P.build_qp(request, P.evaluate(request, start))[0])
+        request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "osqp", 50, 0.01)
+        problems.append(L.build_qp(request, L.evaluate(request, start))[0])
     return problems
 
 
@@ -184,10 +185,10 @@ def test_cvxpy_backend_gives_a_verified_posture() -> None:
 def test_workspace_is_reused_across_a_batch() -> None:
     robot = ks.load_robot("isac_arm")
     requests = np.array(random_requests(robot, 12, seed=2))
-    before = {key: ws.solves for key, ws in P._WORKSPACES.get(robot, {}).items()}
+    before = {key: ws.solves for key, ws in L._WORKSPACES.get(robot, {}).items()}
     results = ks.project_postures(robot, requests)
     assert len(results) == 12
-    workspaces = P._WORKSPACES[robot]
+    workspaces = L._WORKSPACES[robot]
     grown = sum(ws.solves - before.get(key, 0) for key, ws in workspaces.items())
     assert grown > len(workspaces)  # more solves than workspaces: they were reused
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import kinesynth as ks
-from kinesynth.solvers.posture import DISTANCE_TOLERANCE
+from kinesynth.solvers.linearisation import DISTANCE_TOLERANCE
 
 MARGIN = 0.01
 

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.model import Robot
-from kinesynth.solvers import posture
+from kinesynth.solvers import linearisation, posture
 from kinesynth.solvers.qp import OSQP_SETTINGS
 from kinesynth.trajectory import Trajectory
 
@@ -65,7 +65,7 @@ class Problem:
     weights: np.ndarray
     smoothness: float
     step_bound: np.ndarray
-    request: posture.Request
+    request: linearisation.Request
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -103,7 +103,7 @@ def make_problem(
     clipped = np.clip(positions, robot.lower, robot.upper)
     steps = np.abs(np.diff(clipped, axis=0))
     allowed = robot.velocity_limit * np.diff(traj.times)[:, None]
-    request, _ = posture.make_request(
+    request, _ = linearisation.make_request(
         robot, clipped[0], None, margin, (), False, weights, base_pose, "osqp", 1, 0.0
     )
     return Problem(
@@ -126,14 +126,14 @@ class Screened:
     violations: tuple[str, ...] = ()
 
 
-def lower_bounds(evaluation: posture.Evaluation | Screened) -> np.ndarray:
+def lower_bounds(evaluation: linearisation.Evaluation | Screened) -> np.ndarray:
     return evaluation.bounds if isinstance(evaluation, Screened) else evaluation.distances.distance
 
 
-def full_evaluation(problem: Problem, q: np.ndarray) -> posture.Evaluation:
+def full_evaluation(problem: Problem, q: np.ndarray) -> linearisation.Evaluation:
     request = problem.request
-    return posture.evaluate(
-        request, problem.robot.to_configuration(q, posture.base_of(request, request.target))
+    return linearisation.evaluate(
+        request, problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
     )
 
 
@@ -146,7 +146,7 @@ def evaluate_samples(
     change, keep every pair above its margin: eq. |Δd| ≤ |Δq| · sweep; otherwise it is evaluated fully.
     """
     robot = problem.robot
-    required = problem.request.pair_margins - posture.DISTANCE_TOLERANCE
+    required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
     out: list = []
     for t, q in enumerate(positions):
         if previous is not None and not moved[t]:
@@ -178,16 +178,16 @@ def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
 
 
 def collision_block(
-    problem: Problem, evaluations: list[posture.Evaluation], samples: range
+    problem: Problem, evaluations: list[linearisation.Evaluation], samples: range
 ) -> tuple[sp.csr_matrix, np.ndarray, list]:
     """Stacked linearised collision rows of the ``samples`` (block diagonal over time)."""
     n = problem.shape[1]
     width = len(samples) * n
-    columns = posture.variable_columns(problem.request)
+    columns = linearisation.variable_columns(problem.request)
     blocks, lowers, names = [], [], []
     for i, t in enumerate(samples):
-        rows, lower, row_names = posture.collision_rows(
-            problem.request, evaluations[t], columns, posture.MAX_STEP
+        rows, lower, row_names = linearisation.collision_rows(
+            problem.request, evaluations[t], columns, linearisation.MAX_STEP
         )
         if len(rows):
             blocks.append(
@@ -304,7 +304,9 @@ def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[s
 
 
 def total_violation(problem: Problem, evaluations: list) -> float:
-    return sum(posture.violation(problem.request, e) for e in evaluations if not isinstance(e, Screened))
+    return sum(
+        linearisation.violation(problem.request, e) for e in evaluations if not isinstance(e, Screened)
+    )
 
 
 def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
@@ -314,7 +316,7 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     violations = verify(problem, positions, evaluations)
     active: tuple[str, ...] = ()
-    iteration, radius = 0, posture.MAX_STEP
+    iteration, radius = 0, linearisation.MAX_STEP
     while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
         iteration += 1
         delta, step_active = solve(
@@ -328,7 +330,7 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
         if not candidate_violations or better:
             positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
             active = step_active
-            radius = min(2 * radius, posture.MAX_STEP)
+            radius = min(2 * radius, linearisation.MAX_STEP)
         else:  # the linearisation was too optimistic: a smaller trust region
             radius *= 0.5
     return positions, evaluations, violations, active, iteration
@@ -339,7 +341,7 @@ def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
     path stays continuous and never tunnels through the body)."""
     robot, request = problem.robot, problem.request
     options = {"margin": request.margin, "weights": request.weights}
-    base = posture.base_of(request, request.target)
+    base = linearisation.base_of(request, request.target)
     if base is not None:
         options["base_pose"] = base
     previous = posture.project_posture(robot, problem.reference[0], **options).q
