@@ -131,29 +131,41 @@ def lower_bounds(evaluation: linearisation.Evaluation | Screened) -> np.ndarray:
 
 
 def full_evaluation(problem: Problem, q: np.ndarray) -> linearisation.Evaluation:
+    """The sample's true constraint values, exact up to the activation distance. (Exact distances also
+    keep the sweep-bound screening of the following samples tight.)"""
     request = problem.request
-    return linearisation.evaluate(
-        request, problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
-    )
+    configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
+    return linearisation.evaluate(request, configuration)
 
 
 def evaluate_samples(
-    problem: Problem, positions: np.ndarray, previous: list | None, moved: np.ndarray
+    problem: Problem,
+    positions: np.ndarray,
+    previous: list | None,
+    moved: np.ndarray,
+    previous_positions: np.ndarray | None = None,
 ) -> list:
     """Per-sample evaluations; samples that did not move reuse the previous ones.
 
-    A sample is screened when the previous sample's distance bounds, less the pair sweep times the joint
-    change, keep every pair above its margin: eq. |Δd| ≤ |Δq| · sweep; otherwise it is evaluated fully.
+    A sample is screened when a known set of distance bounds, less the pair sweep times the joint change,
+    keeps every pair above its margin (|Δd| ≤ |Δq| · sweep): the bounds of the sample before it, or this
+    sample's own before the step moved it. Otherwise it is evaluated fully.
     """
     robot = problem.robot
+    sweep = robot.pair_sweep
     required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
     out: list = []
     for t, q in enumerate(positions):
         if previous is not None and not moved[t]:
             out.append(previous[t])
             continue
-        if t > 0 and robot.within_limits(q):
-            bounds = lower_bounds(out[t - 1]) - np.abs(q - positions[t - 1]) @ robot.pair_sweep
+        if robot.within_limits(q):
+            bounds = np.full(len(required), -np.inf)
+            if t > 0:
+                bounds = lower_bounds(out[t - 1]) - np.abs(q - positions[t - 1]) @ sweep
+            if previous is not None and previous_positions is not None:
+                own = lower_bounds(previous[t]) - np.abs(q - previous_positions[t]) @ sweep
+                bounds = np.maximum(bounds, own)
             if np.all(bounds >= required):
                 out.append(Screened(bounds))
                 continue
@@ -184,26 +196,30 @@ def collision_block(
     n = problem.shape[1]
     width = len(samples) * n
     columns = linearisation.variable_columns(problem.request)
-    blocks, lowers, names = [], [], []
+    blocks, offsets, lowers, names = [], [], [], []
     for i, t in enumerate(samples):
         rows, lower, row_names = linearisation.collision_rows(
             problem.request, evaluations[t], columns, linearisation.MAX_STEP
         )
         if len(rows):
-            blocks.append(
-                sp.hstack(
-                    [
-                        sp.csr_matrix((len(rows), i * n)),
-                        sp.csr_matrix(rows),
-                        sp.csr_matrix((len(rows), width - (i + 1) * n)),
-                    ]
-                )
-            )
+            blocks.append(rows)
+            offsets.append(i * n)
             lowers.append(lower)
             names += [f"sample {t}: {name}" for name in row_names]
     if not blocks:
         return sp.csr_matrix((0, width)), np.zeros(0), []
-    return sp.vstack(blocks).tocsr(), np.concatenate(lowers), names
+    # One sparse matrix from all the dense per-sample blocks, each placed at its sample's columns.
+    row_index = np.concatenate([np.repeat(np.arange(len(b)), n) for b in blocks])
+    row_index += np.repeat(np.cumsum([0] + [len(b) for b in blocks[:-1]]), [b.size for b in blocks])
+    col_index = np.concatenate(
+        [np.tile(np.arange(n), len(b)) + o for b, o in zip(blocks, offsets, strict=True)]
+    )
+    values = np.concatenate([b.ravel() for b in blocks])
+    nonzero = values != 0.0  # joints outside both bodies' chains
+    matrix = sp.csr_matrix(
+        (values[nonzero], (row_index[nonzero], col_index[nonzero])), shape=(len(names), width)
+    )
+    return matrix, np.concatenate(lowers), names
 
 
 def segments(flags: np.ndarray, window: int) -> list[range]:
@@ -324,7 +340,7 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
         )
         moved = np.abs(delta).max(axis=1) > STILL
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
-        candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved)
+        candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved, positions)
         candidate_violations = verify(problem, candidate, candidate_evaluations)
         better = total_violation(problem, candidate_evaluations) < total_violation(problem, evaluations)
         if not candidate_violations or better:
