@@ -37,6 +37,7 @@ from kinesynth.solvers.linearisation import (
 )
 from kinesynth.solvers.qp import SOLVED, QPSolution
 
+#: The trust region is not shrunk below this (rad): the iteration ends there.
 MIN_STEP = 1e-3
 #: A feasible iterate whose next SQP step is smaller than this (max-norm, rad) ends the iteration:
 #: it is within about this distance of the projection.
