@@ -231,10 +231,12 @@ class Robot:
     @cached_property
     def pair_sweep(self) -> np.ndarray:
         """(nq, P): a bound on how much each active pair's distance can change per radian of each joint,
-        whatever the posture (the base held): |Δd| ≤ |Δq| @ pair_sweep."""
+        whatever the posture: |Δd| ≤ |Δq| @ pair_sweep. Only joints between the two bodies count."""
         per_geometry = sweep_radii(self.model, self.collision_model, self._checker.radii, self.joint_ids)
-        pairs = self._checker.pairs
-        return per_geometry[:, pairs[:, 0]] + per_geometry[:, pairs[:, 1]]
+        first, second = per_geometry[:, self._checker.pairs[:, 0]], per_geometry[:, self._checker.pairs[:, 1]]
+        # A joint above both bodies moves them together: it cannot change their distance.
+        common = (first > 0) & (second > 0)
+        return np.where(common, 0.0, first + second)
 
     def pair_margins(self, margin: float) -> np.ndarray:
         """The safety margin applied to each active pair: ``margin``, capped at its reference clearance."""
