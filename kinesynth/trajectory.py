@@ -495,7 +495,8 @@ def _json_matrix(path: Path, values: object, width: int) -> list[list[float]]:
     return values
 
 
-def _read_json(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+def _json_object(path: Path, what: str) -> dict:
+    """The JSON object in ``path``; errors name the line and column, or what the top level should be."""
     with open(path, encoding="utf-8") as fh:
         try:
             doc = json.load(fh)
@@ -504,7 +505,12 @@ def _read_json(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
                 path, f"line {err.lineno}, column {err.colno}: invalid JSON: {err.msg}"
             ) from None
     if not isinstance(doc, dict):
-        raise _file_error(path, f"top level must be a JSON object, got {type(doc).__name__}")
+        raise _file_error(path, f"top level must be {what}, got {type(doc).__name__}")
+    return doc
+
+
+def _read_json(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+    doc = _json_object(path, "a JSON object")
     if doc.get("format") != JSON_FORMAT_TAG:
         raise _file_error(path, f"field 'format' must be {JSON_FORMAT_TAG!r}, got {doc.get('format')!r}")
     if doc.get("version") != JSON_VERSION or isinstance(doc.get("version"), bool):
@@ -612,17 +618,7 @@ def _ros_nanoseconds(path: Path, field: str, value: object) -> int:
 
 
 def _read_joint_trajectory(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
-    with open(path, encoding="utf-8") as fh:
-        try:
-            doc = json.load(fh)
-        except json.JSONDecodeError as err:
-            raise _file_error(
-                path, f"line {err.lineno}, column {err.colno}: invalid JSON: {err.msg}"
-            ) from None
-    if not isinstance(doc, dict):
-        raise _file_error(
-            path, f"top level must be a JSON object (a JointTrajectory), got {type(doc).__name__}"
-        )
+    doc = _json_object(path, "a JSON object (a JointTrajectory)")
     missing = [key for key in ("joint_names", "points") if key not in doc]
     if missing:
         raise _file_error(path, f"missing field(s) {missing} of a JointTrajectory message")
