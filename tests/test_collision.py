@@ -150,10 +150,17 @@ def test_broad_phase_skips_only_far_pairs(
         # Every pair truly closer than max_distance went through the narrow phase.
         near = true["distance"] < max_distance
         assert ours.exact[near].all(), f"{name} #{k}: pairs closer than {max_distance} were skipped"
-        for key in ("distance", "point1", "point2", "normal"):
+        # coal's witnesses are kept for the pairs closer than max_distance (the ones linearised).
+        witnessed = ours.exact & (ours.distance < max_distance)
+        for key, rows in (
+            ("distance", ours.exact),
+            ("point1", witnessed),
+            ("point2", witnessed),
+            ("normal", witnessed),
+        ):
             np.testing.assert_allclose(
-                getattr(ours, key)[ours.exact],
-                true[key][ours.exact],
+                getattr(ours, key)[rows],
+                true[key][rows],
                 rtol=0,
                 atol=1e-9,
                 err_msg=f"{name} #{k} {key}",

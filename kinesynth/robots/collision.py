@@ -91,8 +91,10 @@ class CollisionDistances:
 
     ``normal`` points from body 1 to body 2, so that the distance grows along ``normal`` applied to
     ``point2``. Pairs skipped by the broad phase (``exact`` False) carry the bounding-sphere lower
-    bound of their distance, which is at least the ``max_distance`` asked for, and witness points on
-    the spheres (computed when first asked for).
+    bound of their distance, which is at least the ``max_distance`` asked for. Witness points and
+    normals are coal's for the ``witnessed`` pairs (the exact pairs closer than ``max_distance``, or
+    every pair without one); the other pairs get points on their bounding spheres (computed when
+    first asked for).
     """
 
     distance: np.ndarray
@@ -101,11 +103,16 @@ class CollisionDistances:
     exact: np.ndarray = field(repr=False)
     exact_points: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
     spheres: SphereWitnesses | None = field(default=None, repr=False)
+    witnessed: np.ndarray | None = field(default=None, repr=False)
+
+    @cached_property
+    def _witnessed(self) -> np.ndarray:
+        return self.exact if self.witnessed is None else self.witnessed
 
     @cached_property
     def _witnesses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         point1, point2, normal = (array.copy() for array in self.exact_points)
-        skipped = np.flatnonzero(~self.exact)
+        skipped = np.flatnonzero(~self._witnessed)
         if len(skipped) and self.spheres is not None:
             self.spheres.fill(skipped, point1, point2, normal)
         return point1, point2, normal
@@ -123,8 +130,8 @@ class CollisionDistances:
         return self._witnesses[2]
 
     def witnesses(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``point1``, ``point2``, ``normal`` of the given pairs (cheap when they are all exact)."""
-        if np.all(self.exact[rows]):
+        """``point1``, ``point2``, ``normal`` of the given pairs (cheap when coal witnessed them all)."""
+        if np.all(self._witnessed[rows]):
             return tuple(array[rows] for array in self.exact_points)  # type: ignore[return-value]
         return tuple(array[rows] for array in self._witnesses)  # type: ignore[return-value]
 
@@ -292,11 +299,10 @@ class CollisionChecker:
         # results would depend on what was computed before (distances by up to GJK's tolerance, witness
         # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead.
         self.requests = list(self.geometry_data.distanceRequests)  # handles on the C++ objects
-        self.placements = list(self.geometry_data.oMg)
         self.cold_guesses = [
-            (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy())
-            for r in self.geometry_data.distanceRequests
+            (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in self.requests
         ]
+        self.placements = list(self.geometry_data.oMg)  # handles on the C++ placements
 
     def sphere_centres(self) -> np.ndarray:
         """World centres of the bounding spheres for the current geometry placements (G, 3)."""
@@ -319,25 +325,45 @@ class CollisionChecker:
             distance = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.pair_reach
             exact = distance < max_distance
             spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
-        point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         near = np.flatnonzero(exact)
-        rows = self.narrow_phase(near)
-        if rows:
-            distance[near], point1[near], point2[near], normal[near] = zip(*rows, strict=True)
+        distance[near] = self.narrow_phase(near)
+        witness_rows = near if max_distance is None else near[distance[near] < max_distance]
+        witnessed = np.zeros(n, dtype=bool)
+        witnessed[witness_rows] = True
         return CollisionDistances(
-            distance, self.pair_names, self.pairs, exact, (point1, point2, normal), spheres
+            distance,
+            self.pair_names,
+            self.pairs,
+            exact,
+            self.witness_points(witness_rows),
+            spheres,
+            witnessed,
         )
 
-    def narrow_phase(self, pairs: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
-        """coal's distance, witness points and normal of each pair, every call from the same guess."""
-        compute, model, data = pin.computeDistance, self.geometry_model, self.geometry_data
-        requests, guesses = self.requests, self.cold_guesses
-        rows = []
-        for k in pairs.tolist():
-            request = requests[k]
-            request.cached_gjk_guess, request.cached_support_func_guess = guesses[k]
-            result = compute(model, data, k)
-            rows.append(
-                (result.min_distance, result.getNearestPoint1(), result.getNearestPoint2(), result.normal)
+    def narrow_phase(self, pairs: np.ndarray) -> np.ndarray:
+        """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs."""
+        data, requests, guesses = self.geometry_data, self.requests, self.cold_guesses
+        data.deactivateAllCollisionPairs()
+        rows = pairs.tolist()
+        for k in rows:
+            data.activateCollisionPair(k)
+            requests[k].cached_gjk_guess, requests[k].cached_support_func_guess = guesses[k]
+        pin.computeDistances(self.geometry_model, data)
+        results = data.distanceResults
+        return np.array([results[k].min_distance for k in rows], dtype=float)
+
+    def witness_points(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(P, 3) arrays of coal's witness points and normals from the last ``narrow_phase``, filled at
+        ``pairs`` (zero elsewhere)."""
+        n = len(self.pairs)
+        point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        if len(pairs):
+            results = self.geometry_data.distanceResults
+            found = [
+                (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
+                for r in map(results.__getitem__, pairs.tolist())
+            ]
+            point1[pairs], point2[pairs], normal[pairs] = (
+                np.array(column) for column in zip(*found, strict=True)
             )
-        return rows
+        return point1, point2, normal

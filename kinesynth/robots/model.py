@@ -229,6 +229,13 @@ class Robot:
         return np.min(distances, axis=0) if distances else np.zeros(0)
 
     @cached_property
+    def clearest_posture(self) -> str:
+        """The named posture with the largest minimum clearance (a safe place to start from)."""
+        return max(
+            self.posture_names, key=lambda name: self.collision_distances(self._postures[name]).min_distance
+        )
+
+    @cached_property
     def pair_sweep(self) -> np.ndarray:
         """(nq, P): a bound on how much each active pair's distance can change per radian of each joint,
         whatever the posture: |Δd| ≤ |Δq| @ pair_sweep. Only joints between the two bodies count."""

@@ -235,34 +235,25 @@ def variable_columns(request: Request) -> np.ndarray:
 def collision_rows(
     request: Request, evaluation: Evaluation, columns: np.ndarray, radius: float
 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Rows nᵀ(J_p2 − J_p1) and bounds margin − d for the pairs within the activation distance."""
+    """Rows nᵀ(J_p2 − J_p1) and bounds margin − d for the pairs within the activation distance.
+
+    With the world-frame joint Jacobians [v_O; ω] (velocity of the point at the world origin), a point
+    p of a body moves at v_O + ω × p, so nᵀJ_p = nᵀJ_v + (p × n)ᵀJ_ω over the joints that carry the body.
+    """
     robot, distances = request.robot, evaluation.distances
     near = np.flatnonzero(distances.distance < request.margin + ACTIVATION)
     if not len(near):
         return np.zeros((0, len(columns))), np.zeros(0), []
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, evaluation.configuration)
+    pin.computeJointJacobians(robot.model, robot.data, evaluation.configuration)
     robot._fk_key = None
-    geometry = robot.collision_model.geometryObjects
-    joints = np.array(
-        [[geometry[int(a)].parentJoint, geometry[int(b)].parentJoint] for a, b in distances.pairs[near]]
-    )
-    cache = {
-        int(j): (
-            pin.getJointJacobian(model, data, int(j), pin.LOCAL_WORLD_ALIGNED)[:, columns],
-            data.oMi[int(j)].translation.copy(),
-        )
-        for j in np.unique(joints)
-    }
+    jacobian = robot.data.J[:, columns]
+    kinematics = chain_kinematics(robot)
+    joints = kinematics.geometry_joint[distances.pairs[near]]
+    support = kinematics.support[:, columns]
     point1, point2, normal = distances.witnesses(near)
-    rows = np.zeros((len(near), len(columns)))
-    for side, points, sign in ((1, point2, 1.0), (0, point1, -1.0)):
-        jac = np.array([cache[int(j)][0] for j in joints[:, side]])
-        origin = np.array([cache[int(j)][1] for j in joints[:, side]])
-        lever = np.cross(points - origin, normal)
-        rows += sign * (
-            np.einsum("ki,kij->kj", normal, jac[:, :3]) + np.einsum("ki,kij->kj", lever, jac[:, 3:])
-        )
+    linear = normal @ jacobian[:3]
+    rows = (linear + cross(point2, normal) @ jacobian[3:]) * support[joints[:, 1]]
+    rows -= (linear + cross(point1, normal) @ jacobian[3:]) * support[joints[:, 0]]
     names = [f"collision:{'|'.join(distances.pair_names[k])}" for k in near]
     reach = np.abs(rows).sum(axis=1) * radius
     return (
@@ -273,6 +264,42 @@ def collision_rows(
         ),
         names,
     )
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of two (K, 3) arrays."""
+    return np.column_stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class ChainKinematics:
+    """Per robot: the joint each collision geometry hangs on, and which velocity columns move each joint."""
+
+    geometry_joint: np.ndarray
+    support: np.ndarray  # (njoints, nv), 1.0 where the velocity column is a joint on the path to the root
+
+
+_CHAINS: weakref.WeakKeyDictionary[Robot, ChainKinematics] = weakref.WeakKeyDictionary()
+
+
+def chain_kinematics(robot: Robot) -> ChainKinematics:
+    if robot not in _CHAINS:
+        model = robot.model
+        support = np.zeros((model.njoints, model.nv))
+        for joint in range(1, model.njoints):
+            for ancestor in model.supports[joint]:
+                if ancestor > 0:
+                    start = model.joints[ancestor].idx_v
+                    support[joint, start : start + model.joints[ancestor].nv] = 1.0
+        geometry_joint = np.array([g.parentJoint for g in robot.collision_model.geometryObjects], dtype=int)
+        _CHAINS[robot] = ChainKinematics(geometry_joint, support)
+    return _CHAINS[robot]
 
 
 def frame_rows(

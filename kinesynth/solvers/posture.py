@@ -275,8 +275,7 @@ def project_posture(
 
 def reference_posture(robot: Robot) -> str:
     """The named posture with the largest minimum clearance: the fallback start of the SQP."""
-    names = robot.posture_names
-    return max(names, key=lambda name: robot.collision_distances(robot.posture(name)).min_distance)
+    return robot.clearest_posture
 
 
 def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object) -> PostureResult:
