@@ -308,11 +308,14 @@ class CollisionChecker:
         """World centres of the bounding spheres for the current geometry placements (G, 3)."""
         return np.array([placement.translation for placement in self.placements]).reshape(-1, 3)
 
-    def distances(self, data: pin.Data, max_distance: float | None = None) -> CollisionDistances:
+    def distances(
+        self, data: pin.Data, max_distance: float | None = None, known_bounds: np.ndarray | None = None
+    ) -> CollisionDistances:
         """Distances for the joint placements already in ``data`` (forward kinematics done).
 
         With ``max_distance`` None every pair goes through the narrow phase; otherwise only the pairs
-        whose bounding spheres are closer than ``max_distance``; the others get the spheres' lower bound.
+        whose bounding spheres are closer than ``max_distance`` and whose ``known_bounds`` (proven lower
+        bounds of their distances, one per pair) are below it; the others get the larger lower bound.
         """
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         n = len(self.pairs)
@@ -323,6 +326,8 @@ class CollisionChecker:
             centres = self.sphere_centres()
             gap = centres[self.pairs[:, 1]] - centres[self.pairs[:, 0]]
             distance = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.pair_reach
+            if known_bounds is not None:
+                distance = np.maximum(distance, known_bounds)
             exact = distance < max_distance
             spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
         near = np.flatnonzero(exact)

@@ -207,15 +207,26 @@ class Robot:
         return self._checker.pair_names
 
     def collision_distances(
-        self, q: np.ndarray, max_distance: float | None = None, base_pose: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        max_distance: float | None = None,
+        base_pose: np.ndarray | None = None,
+        known_bounds: np.ndarray | None = None,
     ) -> CollisionDistances:
         """Signed distances, witness points and normals of every active pair at ``q``.
 
-        Pairs whose bounding spheres are farther apart than ``max_distance`` skip the narrow phase.
+        Pairs whose bounding spheres are farther apart than ``max_distance``, or whose ``known_bounds``
+        (proven lower bounds at ``q``, one per pair, for example from ``pair_sweep``) are at least
+        ``max_distance``, skip the narrow phase.
         """
         if max_distance is not None and not np.isfinite(max_distance):
             raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
-        return self._checker.distances(self.update_kinematics(q, base_pose), max_distance)
+        if known_bounds is not None and np.shape(known_bounds) != (len(self._checker.pairs),):
+            raise InvalidInputError(
+                f"known_bounds must have one value per collision pair ({len(self._checker.pairs)}), "
+                f"got shape {np.shape(known_bounds)}"
+            )
+        return self._checker.distances(self.update_kinematics(q, base_pose), max_distance, known_bounds)
 
     @cached_property
     def reference_clearance(self) -> np.ndarray:

@@ -194,11 +194,17 @@ def base_of(request: Request, configuration: np.ndarray) -> np.ndarray | None:
     return configuration[:7].copy() if request.robot.has_floating_base else None
 
 
-def evaluate(request: Request, configuration: np.ndarray) -> Evaluation:
-    """True distances, frame errors and centre of mass at ``configuration``, and what they violate."""
+def evaluate(
+    request: Request, configuration: np.ndarray, known_bounds: np.ndarray | None = None
+) -> Evaluation:
+    """True distances, frame errors and centre of mass at ``configuration``, and what they violate.
+
+    Distances are exact up to the activation distance; ``known_bounds`` (proven lower bounds, one per
+    pair) spare the narrow phase of pairs they already place beyond it.
+    """
     robot = request.robot
     q, base = actuated(request, configuration), base_of(request, configuration)
-    distances = robot.collision_distances(q, max_distance=request.margin + ACTIVATION, base_pose=base)
+    distances = robot.collision_distances(q, request.margin + ACTIVATION, base, known_bounds)
     data = robot.data
     errors = [
         pin.log6(target.actInv(data.oMf[f])).vector

@@ -130,12 +130,14 @@ def lower_bounds(evaluation: linearisation.Evaluation | Screened) -> np.ndarray:
     return evaluation.bounds if isinstance(evaluation, Screened) else evaluation.distances.distance
 
 
-def full_evaluation(problem: Problem, q: np.ndarray) -> linearisation.Evaluation:
-    """The sample's true constraint values, exact up to the activation distance. (Exact distances also
-    keep the sweep-bound screening of the following samples tight.)"""
+def full_evaluation(
+    problem: Problem, q: np.ndarray, bounds: np.ndarray | None = None
+) -> linearisation.Evaluation:
+    """The sample's true constraint values, exact up to the activation distance; pairs that the sweep
+    ``bounds`` already place beyond it skip the narrow phase."""
     request = problem.request
     configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
-    return linearisation.evaluate(request, configuration)
+    return linearisation.evaluate(request, configuration, bounds)
 
 
 def evaluate_samples(
@@ -152,32 +154,43 @@ def evaluate_samples(
     sample's own before the step moved it. Otherwise it is evaluated fully.
     """
     robot = problem.robot
-    sweep = robot.pair_sweep
     required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
+    todo = np.ones(len(positions), dtype=bool) if previous is None else np.asarray(moved, dtype=bool)
+    drift = sweep_drift(robot, positions, todo)
+    own = None
+    if previous is not None and previous_positions is not None:
+        own = np.abs(positions - previous_positions)[todo] @ robot.pair_sweep
+    rank = np.cumsum(todo) - 1  # row of each sample in drift and own
+    within = np.all((positions >= robot.lower) & (positions <= robot.upper), axis=1)
     out: list = []
     for t, q in enumerate(positions):
-        if previous is not None and not moved[t]:
-            out.append(previous[t])
+        if not todo[t]:
+            out.append(previous[t])  # type: ignore[index]
             continue
-        if robot.within_limits(q):
-            bounds = np.full(len(required), -np.inf)
-            if t > 0:
-                bounds = lower_bounds(out[t - 1]) - np.abs(q - positions[t - 1]) @ sweep
-            if previous is not None and previous_positions is not None:
-                own = lower_bounds(previous[t]) - np.abs(q - previous_positions[t]) @ sweep
-                bounds = np.maximum(bounds, own)
-            if np.all(bounds >= required):
-                out.append(Screened(bounds))
-                continue
-        out.append(full_evaluation(problem, q))
+        bounds = lower_bounds(out[t - 1]) - drift[rank[t]] if t > 0 else np.full(len(required), -np.inf)
+        if own is not None:
+            bounds = np.maximum(bounds, lower_bounds(previous[t]) - own[rank[t]])  # type: ignore[index]
+        if within[t] and np.all(bounds >= required):
+            out.append(Screened(bounds))
+        else:
+            out.append(full_evaluation(problem, q, bounds))
     return out
+
+
+def sweep_drift(robot: Robot, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """For the selected samples t, |q_t − q_(t−1)| · pair_sweep: how far each pair's distance can have
+    changed since the sample before (zero for the first sample)."""
+    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))
+    return steps[rows] @ robot.pair_sweep
 
 
 def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples: range) -> None:
     """Replace screened samples in ``samples`` by full evaluations (their collision rows are needed)."""
+    reach = problem.request.margin + linearisation.ACTIVATION
     for t in samples:
-        if isinstance(evaluations[t], Screened):
-            evaluations[t] = full_evaluation(problem, positions[t])
+        evaluation = evaluations[t]
+        if isinstance(evaluation, Screened) and evaluation.bounds.min() < reach:
+            evaluations[t] = full_evaluation(problem, positions[t], evaluation.bounds)
 
 
 def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
@@ -198,6 +211,8 @@ def collision_block(
     columns = linearisation.variable_columns(problem.request)
     blocks, offsets, lowers, names = [], [], [], []
     for i, t in enumerate(samples):
+        if isinstance(evaluations[t], Screened):  # every pair beyond the activation distance: no rows
+            continue
         rows, lower, row_names = linearisation.collision_rows(
             problem.request, evaluations[t], columns, linearisation.MAX_STEP
         )
@@ -229,33 +244,67 @@ def segments(flags: np.ndarray, window: int) -> list[range]:
     return [range(start, stop) for start, stop in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def build_qp(problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range):
-    """The sparse elastic QP in [δ (F·n), s (K)] for the ``free`` samples around ``positions``.
+@dataclass(frozen=True)
+class SegmentQP:
+    """The sparse elastic QP of one segment in [δ (F·n), s (K)], over the segment's ``joints`` only."""
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    lower: np.ndarray
+    upper: np.ndarray
+    names: list[str]
+    joints: np.ndarray
+
+
+def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, extended: range) -> np.ndarray:
+    """The joints a segment's QP must move: those in a collision row, or already corrected, or too fast.
+
+    The objective, limits and velocity rows are separate per joint; only collision rows couple joints.
+    A joint outside every collision row, with no correction yet and within its velocity bounds, has the
+    optimal correction zero, so it is left out of the QP.
+    """
+    n = problem.shape[1]
+    used = np.zeros(n, dtype=bool)
+    used[np.unique(C.indices % n)] = True
+    window = slice(extended.start, extended.stop)
+    used |= np.any(positions[window] != problem.reference[window], axis=0)
+    steps = np.abs(np.diff(positions[window], axis=0))
+    used |= np.any(steps > problem.step_bound[extended.start : extended.stop - 1], axis=0)
+    return np.flatnonzero(used)
+
+
+def build_qp(
+    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range
+) -> SegmentQP:
+    """The sparse elastic QP for the ``free`` samples around ``positions``.
 
     The samples just outside ``free`` stay fixed and enter the smoothness and velocity rows as
     constants, so that separate segments are independent problems.
     """
-    T, n = problem.shape
+    T, n_all = problem.shape
     robot = problem.robot
     extended = range(max(free.start - 1, 0), min(free.stop + 1, T))
     E, F = len(extended), len(free)
+    detailed(problem, positions, evaluations, free)
+    C_all, c_lower, c_names = collision_block(problem, evaluations, free)
+    joints = segment_joints(problem, positions, C_all, extended)
+    n = len(joints)
+    C = C_all[:, (np.arange(F)[:, None] * n_all + joints).ravel()]
+    window = positions[extended.start : extended.stop][:, joints]
     select = sp.kron(sp.eye(E, F, k=extended.start - free.start), sp.identity(n), format="csc")
     second = sp.kron(difference_matrix(E, 2), sp.identity(n)) if E > 2 else sp.csc_matrix((0, E * n))
     first = sp.kron(difference_matrix(E, 1), sp.identity(n), format="csc")
-    offset = (
-        positions[extended.start : extended.stop] - problem.reference[extended.start : extended.stop]
-    ).ravel()
-    closeness = sp.kron(sp.identity(F), sp.diags(problem.weights))
+    offset = (window - problem.reference[extended.start : extended.stop][:, joints]).ravel()
+    closeness = sp.kron(sp.identity(F), sp.diags(problem.weights[joints]))
     smooth = problem.smoothness * (select.T @ second.T @ second)
     P_x = closeness + smooth @ select
     q_x = closeness @ (select.T @ offset) + smooth @ offset
-    detailed(problem, positions, evaluations, free)
-    C, c_lower, c_names = collision_block(problem, evaluations, free)
     K = C.shape[0]
     P = sp.block_diag([P_x, SLACK_PRICE[1] * sp.identity(K)], format="csc")
     q = np.concatenate([q_x, np.full(K, SLACK_PRICE[0])])
-    velocity = first @ positions[extended.start : extended.stop].ravel()
-    bound = problem.step_bound[extended.start : extended.stop - 1].ravel()
+    velocity = first @ window.ravel()
+    bound = problem.step_bound[extended.start : extended.stop - 1][:, joints].ravel()
     A = sp.vstack(
         [
             sp.hstack([sp.identity(F * n), sp.csr_matrix((F * n, K))]),
@@ -265,17 +314,18 @@ def build_qp(problem: Problem, positions: np.ndarray, evaluations: list, radius:
         ],
         format="csc",
     )
-    flat = positions[free.start : free.stop].ravel()
-    to_lower = np.maximum(np.tile(robot.lower, F) - flat, -radius)
-    to_upper = np.minimum(np.tile(robot.upper, F) - flat, radius)
+    flat = positions[free.start : free.stop][:, joints].ravel()
+    to_lower = np.maximum(np.tile(robot.lower[joints], F) - flat, -radius)
+    to_upper = np.minimum(np.tile(robot.upper[joints], F) - flat, radius)
     lower = np.concatenate([to_lower, -bound - velocity, c_lower, np.zeros(K)])
     upper = np.concatenate([to_upper, bound - velocity, np.full(K, np.inf), np.full(K, np.inf)])
+    joint_names = [robot.joint_names[j] for j in joints]
     names = (
-        [f"sample {t}: joint_limit:{j}" for t in free for j in robot.joint_names]
-        + [f"sample {t}: velocity:{j}" for t in extended[:-1] for j in robot.joint_names]
+        [f"sample {t}: joint_limit:{j}" for t in free for j in joint_names]
+        + [f"sample {t}: velocity:{j}" for t in extended[:-1] for j in joint_names]
         + c_names
     )
-    return P, q, A, lower, upper, names
+    return SegmentQP(P, q, A, lower, upper, names, joints)
 
 
 def solve(
@@ -286,17 +336,22 @@ def solve(
     delta = np.zeros(problem.shape)
     active: list[str] = []
     for free in segments(flags, WINDOW):
-        P, q, A, lower, upper, names = build_qp(problem, positions, evaluations, radius, free)
+        qp = build_qp(problem, positions, evaluations, radius, free)
+        if not len(qp.joints):
+            continue
         solver = osqp.OSQP()
-        solver.setup(P=sp.triu(P, format="csc"), q=q, A=A, l=lower, u=upper, **TRAJECTORY_SETTINGS)
+        solver.setup(
+            P=sp.triu(qp.P, format="csc"), q=qp.q, A=qp.A, l=qp.lower, u=qp.upper, **TRAJECTORY_SETTINGS
+        )
         result = solver.solve(raise_error=False)
         if result.info.status_val not in (1, 2):
             raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")
-        delta[free.start : free.stop] = result.x[: len(free) * problem.shape[1]].reshape(len(free), -1)
-        m = len(names)
-        values = (A @ result.x)[:m]
-        binding = (np.abs(values - lower[:m]) < 1e-6) | (np.abs(values - upper[:m]) < 1e-6)
-        active += [names[i] for i in np.flatnonzero(binding & (np.abs(result.y[:m]) > 1e-9))]
+        correction = result.x[: len(free) * len(qp.joints)].reshape(len(free), -1)
+        delta[free.start : free.stop, qp.joints] = correction
+        m = len(qp.names)
+        values = (qp.A @ result.x)[:m]
+        binding = (np.abs(values - qp.lower[:m]) < 1e-6) | (np.abs(values - qp.upper[:m]) < 1e-6)
+        active += [qp.names[i] for i in np.flatnonzero(binding & (np.abs(result.y[:m]) > 1e-9))]
     return delta, tuple(active)
 
 
