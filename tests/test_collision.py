@@ -170,6 +170,29 @@ def test_broad_phase_skips_only_far_pairs(
     assert skipped_somewhere and computed_somewhere, "the broad phase was never exercised"
 
 
+@pytest.mark.parametrize("name", ["talos", "isac_arm"])
+def test_known_bounds_spare_only_the_pairs_they_place_beyond_max_distance(
+    robots: dict[str, ks.Robot], name: str
+) -> None:
+    """Sweep bounds carried from a nearby posture skip pairs they prove far; the rest stay exact."""
+    robot, max_distance = robots[name], 0.02
+    rng = np.random.default_rng(5)
+    before = np.clip(robot.posture("neutral") + rng.normal(0.0, 0.3, robot.nq), robot.lower, robot.upper)
+    after = np.clip(before + rng.normal(0.0, 0.01, robot.nq), robot.lower, robot.upper)
+    known = robot.collision_distances(before).distance - np.abs(after - before) @ robot.pair_sweep
+    plain = robot.collision_distances(after, max_distance=max_distance)
+    bounded = robot.collision_distances(after, max_distance=max_distance, known_bounds=known)
+    true = robot.collision_distances(after).distance
+    spared = plain.exact & ~bounded.exact
+    assert spared.any(), "no pair was spared by the known bounds"
+    assert np.all(known[spared] >= max_distance)
+    assert np.all(bounded.distance[~bounded.exact] <= true[~bounded.exact] + 1e-12)  # still lower bounds
+    assert np.all(bounded.distance[~bounded.exact] >= max_distance)
+    np.testing.assert_array_equal(bounded.distance[bounded.exact], plain.distance[bounded.exact])
+    with pytest.raises(ks.InvalidInputError, match="known_bounds"):
+        robot.collision_distances(after, max_distance=max_distance, known_bounds=known[:-1])
+
+
 # -------------------------------------------------------------------------------- pair filtering
 def urdf_adjacent_links(path: str) -> set[frozenset[str]]:
     root = ET.parse(path).getroot()
