@@ -104,6 +104,7 @@ class CollisionDistances:
     exact_points: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
     spheres: SphereWitnesses | None = field(default=None, repr=False)
     witnessed: np.ndarray | None = field(default=None, repr=False)
+    placements: np.ndarray | None = field(default=None, repr=False)  # (G, 4, 4) geometry placements
 
     @cached_property
     def _witnessed(self) -> np.ndarray:
@@ -161,6 +162,14 @@ class CollisionDistances:
     def within(self, threshold: float) -> np.ndarray:
         """Indices of the pairs closer than ``threshold``."""
         return np.flatnonzero(self.distance < threshold)
+
+
+def relative_placement(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (K, 3, 3) and translations (K, 3) of the ``second`` placements (K, 4, 4) in the
+    frames of the ``first``."""
+    rotation = np.einsum("kji,kjl->kil", first[:, :3, :3], second[:, :3, :3])
+    translation = np.einsum("kji,kj->ki", first[:, :3, :3], second[:, :3, 3] - first[:, :3, 3])
+    return rotation, translation
 
 
 def link_name(model: pin.Model, geometry_model: pin.GeometryModel, index: int) -> str:
@@ -304,30 +313,40 @@ class CollisionChecker:
         ]
         self.placements = list(self.geometry_data.oMg)  # handles on the C++ placements
 
-    def sphere_centres(self) -> np.ndarray:
-        """World centres of the bounding spheres for the current geometry placements (G, 3)."""
-        return np.array([placement.translation for placement in self.placements]).reshape(-1, 3)
+    def geometry_placements(self) -> np.ndarray:
+        """World placements (G, 4, 4) of the geometries; their origins are the bounding-sphere centres."""
+        return np.array([placement.homogeneous for placement in self.placements]).reshape(-1, 4, 4)
 
     def distances(
-        self, data: pin.Data, max_distance: float | None = None, known_bounds: np.ndarray | None = None
+        self,
+        data: pin.Data,
+        max_distance: float | None = None,
+        known_bounds: np.ndarray | None = None,
+        reference: CollisionDistances | None = None,
     ) -> CollisionDistances:
         """Distances for the joint placements already in ``data`` (forward kinematics done).
 
-        With ``max_distance`` None every pair goes through the narrow phase; otherwise only the pairs
-        whose bounding spheres are closer than ``max_distance`` and whose ``known_bounds`` (proven lower
-        bounds of their distances, one per pair) are below it; the others get the larger lower bound.
+        With ``max_distance`` None every pair goes through the narrow phase. Otherwise a pair goes
+        through it only when every lower bound of its distance known without it is below
+        ``max_distance``: its bounding spheres' gap, its ``known_bounds`` entry (proven lower bounds, one
+        per pair) and, from ``reference`` (distances at other placements), that distance less how far the
+        pair has moved since (``motion_bound``). The others get the largest of these bounds.
         """
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         n = len(self.pairs)
-        spheres = None
+        placements, spheres = self.geometry_placements(), None
         if max_distance is None:
             distance, exact = np.empty(n), np.ones(n, dtype=bool)
         else:
-            centres = self.sphere_centres()
+            centres = placements[:, :3, 3]
             gap = centres[self.pairs[:, 1]] - centres[self.pairs[:, 0]]
             distance = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.pair_reach
             if known_bounds is not None:
                 distance = np.maximum(distance, known_bounds)
+            if reference is not None and reference.placements is not None:
+                rows = np.flatnonzero(distance < max_distance)
+                moved = self.motion_bound(rows, reference.placements, placements)
+                distance[rows] = np.maximum(distance[rows], reference.distance[rows] - moved)
             exact = distance < max_distance
             spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
         near = np.flatnonzero(exact)
@@ -343,7 +362,21 @@ class CollisionChecker:
             self.witness_points(witness_rows),
             spheres,
             witnessed,
+            placements,
         )
+
+    def motion_bound(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+        """How far any point of the second body of each pair in ``rows`` has moved relative to the first
+        between two sets of placements (G, 4, 4): a bound on the change of the pair's distance.
+
+        With the relative placement (R, t) of body 2 in body 1's frame, a point x of body 2 (|x| ≤ r, the
+        bounding radius about its origin) moves by |Δt + ΔR x| ≤ |Δt| + ‖ΔR‖ r, ‖ΔR‖ = √(3 − tr(R₀ᵀR₁)).
+        """
+        first, second = self.pairs[rows, 0], self.pairs[rows, 1]
+        relative = [relative_placement(p[first], p[second]) for p in (before, after)]
+        (R0, t0), (R1, t1) = relative
+        turn = np.sqrt(np.maximum(3.0 - np.einsum("kij,kij->k", R0, R1), 0.0))
+        return np.linalg.norm(t1 - t0, axis=1) + turn * self.pair_radii[rows, 1]
 
     def narrow_phase(self, pairs: np.ndarray) -> np.ndarray:
         """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs."""

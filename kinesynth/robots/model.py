@@ -212,12 +212,14 @@ class Robot:
         max_distance: float | None = None,
         base_pose: np.ndarray | None = None,
         known_bounds: np.ndarray | None = None,
+        reference: CollisionDistances | None = None,
     ) -> CollisionDistances:
         """Signed distances, witness points and normals of every active pair at ``q``.
 
-        Pairs whose bounding spheres are farther apart than ``max_distance``, or whose ``known_bounds``
-        (proven lower bounds at ``q``, one per pair, for example from ``pair_sweep``) are at least
-        ``max_distance``, skip the narrow phase.
+        A pair skips the narrow phase when a bound proves it at least ``max_distance`` away: its
+        bounding spheres' gap, its ``known_bounds`` entry (proven lower bounds at ``q``, one per pair,
+        for example from ``pair_sweep``), or its distance in ``reference`` (the distances at another
+        posture) less how far the pair has moved since.
         """
         if max_distance is not None and not np.isfinite(max_distance):
             raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
@@ -226,7 +228,8 @@ class Robot:
                 f"known_bounds must have one value per collision pair ({len(self._checker.pairs)}), "
                 f"got shape {np.shape(known_bounds)}"
             )
-        return self._checker.distances(self.update_kinematics(q, base_pose), max_distance, known_bounds)
+        data = self.update_kinematics(q, base_pose)
+        return self._checker.distances(data, max_distance, known_bounds, reference)
 
     @cached_property
     def reference_clearance(self) -> np.ndarray:

@@ -195,16 +195,22 @@ def base_of(request: Request, configuration: np.ndarray) -> np.ndarray | None:
 
 
 def evaluate(
-    request: Request, configuration: np.ndarray, known_bounds: np.ndarray | None = None
+    request: Request,
+    configuration: np.ndarray,
+    known_bounds: np.ndarray | None = None,
+    reference: Evaluation | None = None,
 ) -> Evaluation:
     """True distances, frame errors and centre of mass at ``configuration``, and what they violate.
 
     Distances are exact up to the activation distance; ``known_bounds`` (proven lower bounds, one per
-    pair) spare the narrow phase of pairs they already place beyond it.
+    pair) and the distances of a ``reference`` evaluation less each pair's motion since spare the narrow
+    phase of pairs they already place beyond it.
     """
     robot = request.robot
     q, base = actuated(request, configuration), base_of(request, configuration)
-    distances = robot.collision_distances(q, request.margin + ACTIVATION, base, known_bounds)
+    distances = robot.collision_distances(
+        q, request.margin + ACTIVATION, base, known_bounds, None if reference is None else reference.distances
+    )
     data = robot.data
     errors = [
         pin.log6(target.actInv(data.oMf[f])).vector

@@ -44,6 +44,8 @@ MIN_STEP = 1e-3
 STEP_TOLERANCE = 1e-4
 #: A feasible step must lower the objective by this much (½ rad²) to be accepted.
 OBJECTIVE_TOLERANCE = 1e-10
+#: Second-order corrections tried after a step from a feasible iterate lands just outside.
+CORRECTIONS = 3
 #: A feasible iterate is final when its step would gain less than this fraction of the objective.
 SETTLED = 1e-2
 
@@ -149,7 +151,9 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
             return result_from(
                 request, evaluation, STATUS_SOLVED, iteration, active_rows(qp, solution), requested
             )
-        candidate = evaluate(request, step(request, evaluation.configuration, solution.x))
+        candidate = evaluate(
+            request, step(request, evaluation.configuration, solution.x), reference=evaluation
+        )
         if feasible and candidate.violations:
             candidate = corrected(request, candidate, radius)
         if accept(request, evaluation, candidate):
@@ -173,12 +177,22 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
 
 
 def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluation:
-    """Second-order correction: one restoration step from a candidate that the curvature of the
-    constraints (a fixed frame's rotation, a distance) pushed just outside the feasible set."""
-    solution, _ = solve_step(request, candidate, radius)
-    if solution.status != SOLVED:
-        return candidate
-    return evaluate(request, step(request, candidate.configuration, solution.x))
+    """Second-order corrections: up to ``CORRECTIONS`` restoration steps from a candidate that the
+    curvature of the constraints (a fixed frame's rotation, a distance) pushed just outside the feasible
+    set, each kept only while it lowers the violation."""
+    for _ in range(CORRECTIONS):
+        solution, _ = solve_step(request, candidate, radius)
+        if solution.status != SOLVED:
+            return candidate
+        next_candidate = evaluate(
+            request, step(request, candidate.configuration, solution.x), reference=candidate
+        )
+        if violation(request, next_candidate) >= violation(request, candidate) and next_candidate.violations:
+            return candidate
+        candidate = next_candidate
+        if not candidate.violations:
+            break
+    return candidate
 
 
 def settled(request: Request, evaluation: Evaluation, solution: QPSolution) -> bool:
