@@ -171,26 +171,52 @@ def test_broad_phase_skips_only_far_pairs(
 
 
 @pytest.mark.parametrize("name", ["talos", "isac_arm"])
-def test_known_bounds_spare_only_the_pairs_they_place_beyond_max_distance(
-    robots: dict[str, ks.Robot], name: str
+@pytest.mark.parametrize("bound", ["known_bounds", "reference"])
+def test_bounds_from_a_nearby_posture_spare_only_pairs_they_prove_far(
+    robots: dict[str, ks.Robot], name: str, bound: str
 ) -> None:
-    """Sweep bounds carried from a nearby posture skip pairs they prove far; the rest stay exact."""
+    """Sweep bounds (``known_bounds``) or the distances at a nearby posture less each pair's relative
+    motion (``reference``) skip pairs they prove far; skipped pairs keep valid lower bounds and the
+    others stay exact."""
     robot, max_distance = robots[name], 0.02
     rng = np.random.default_rng(5)
     before = np.clip(robot.posture("neutral") + rng.normal(0.0, 0.3, robot.nq), robot.lower, robot.upper)
     after = np.clip(before + rng.normal(0.0, 0.01, robot.nq), robot.lower, robot.upper)
-    known = robot.collision_distances(before).distance - np.abs(after - before) @ robot.pair_sweep
+    earlier = robot.collision_distances(before)
+    options = (
+        {"known_bounds": earlier.distance - np.abs(after - before) @ robot.pair_sweep}
+        if bound == "known_bounds"
+        else {"reference": earlier}
+    )
     plain = robot.collision_distances(after, max_distance=max_distance)
-    bounded = robot.collision_distances(after, max_distance=max_distance, known_bounds=known)
+    bounded = robot.collision_distances(after, max_distance=max_distance, **options)
     true = robot.collision_distances(after).distance
     spared = plain.exact & ~bounded.exact
-    assert spared.any(), "no pair was spared by the known bounds"
-    assert np.all(known[spared] >= max_distance)
+    assert spared.any(), "no pair was spared"
     assert np.all(bounded.distance[~bounded.exact] <= true[~bounded.exact] + 1e-12)  # still lower bounds
     assert np.all(bounded.distance[~bounded.exact] >= max_distance)
     np.testing.assert_array_equal(bounded.distance[bounded.exact], plain.distance[bounded.exact])
+
+
+def test_known_bounds_must_have_one_value_per_pair(robots: dict[str, ks.Robot]) -> None:
+    robot = robots["isac_arm"]
     with pytest.raises(ks.InvalidInputError, match="known_bounds"):
-        robot.collision_distances(after, max_distance=max_distance, known_bounds=known[:-1])
+        robot.collision_distances(robot.posture("neutral"), 0.02, known_bounds=np.zeros(1))
+
+
+def test_a_common_motion_of_both_bodies_leaves_the_reference_bound_intact(
+    robots: dict[str, ks.Robot],
+) -> None:
+    """Moving the floating base moves every body rigidly together: no pair's distance can change."""
+    robot = robots["talos"]
+    q = robot.posture("standing")
+    earlier = robot.collision_distances(q)
+    shifted = robot.base_pose.copy()
+    shifted[:3] += [0.3, -0.2, 0.1]
+    moved = robot.collision_distances(q, max_distance=0.02, base_pose=shifted, reference=earlier)
+    # Only the pairs already within max_distance go through the narrow phase again.
+    np.testing.assert_array_equal(moved.exact, earlier.distance < 0.02)
+    np.testing.assert_allclose(moved.distance, earlier.distance, atol=1e-6)
 
 
 # -------------------------------------------------------------------------------- pair filtering
