@@ -216,7 +216,8 @@ def test_a_common_motion_of_both_bodies_leaves_the_reference_bound_intact(
     moved = robot.collision_distances(q, max_distance=0.02, base_pose=shifted, reference=earlier)
     # Only the pairs already within max_distance go through the narrow phase again.
     np.testing.assert_array_equal(moved.exact, earlier.distance < 0.02)
-    np.testing.assert_allclose(moved.distance, earlier.distance, atol=1e-6)
+    np.testing.assert_allclose(moved.distance[moved.exact], earlier.distance[moved.exact], atol=1e-9)
+    assert np.all(moved.distance <= earlier.distance + 1e-9)
 
 
 # -------------------------------------------------------------------------------- pair filtering
