@@ -14,6 +14,7 @@ from functools import cached_property
 import coal
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.distance import cdist
 
 from kinesynth.errors import RobotLoadError
 
@@ -304,6 +305,7 @@ class CollisionChecker:
         self.radii = np.array([bounding_radius(obj.geometry) for obj in geometry_model.geometryObjects])
         self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
         self.pair_reach = self.pair_radii.sum(axis=1)
+        self.flat_pairs = self.pairs[:, 0] * len(geometry_model.geometryObjects) + self.pairs[:, 1]
         # Pinocchio's distance requests warm-start GJK from the previous call on the same pair, so that
         # results would depend on what was computed before (distances by up to GJK's tolerance, witness
         # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead.
@@ -339,8 +341,7 @@ class CollisionChecker:
             distance, exact = np.empty(n), np.ones(n, dtype=bool)
         else:
             centres = placements[:, :3, 3]
-            gap = centres[self.pairs[:, 1]] - centres[self.pairs[:, 0]]
-            distance = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self.pair_reach
+            distance = cdist(centres, centres).take(self.flat_pairs) - self.pair_reach
             if known_bounds is not None:
                 distance = np.maximum(distance, known_bounds)
             if reference is not None and reference.placements is not None:

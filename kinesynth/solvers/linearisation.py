@@ -454,15 +454,13 @@ def solve_step(request: Request, evaluation: Evaluation, radius: float = MAX_STE
         return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, exact.conflicts), qp
     n = qp.shape[1]
     step_solution = QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations)
-    stretched = [
-        qp.row_names[row]
-        for row, value in zip(np.flatnonzero(soft), relaxed.x[n:], strict=True)
-        if value > 1e-6
-    ]
-    holding = [
-        name for name in active_rows(qp, step_solution) if not name.startswith(("collision", "balance"))
-    ]
-    step_solution.conflicts = tuple(dict.fromkeys(stretched + holding)) if stretched else ()
+    soft_index = np.flatnonzero(soft)
+    stretched = [qp.row_names[row] for row in soft_index[relaxed.x[n:] > 1e-6]]
+    if stretched:
+        holding = [
+            name for name in active_rows(qp, step_solution) if not name.startswith(("collision", "balance"))
+        ]
+        step_solution.conflicts = tuple(dict.fromkeys(stretched + holding))
     return step_solution, qp
 
 

@@ -148,12 +148,12 @@ class DAQPWorkspace:
     def solve(self, qp: QP) -> QPSolution:
         if qp.shape != self.shape:
             raise InvalidInputError(f"QP shape {qp.shape} does not match the workspace shape {self.shape}")
-        lower = np.where(np.isfinite(qp.lower), qp.lower, -INFINITE)
-        upper = np.where(np.isfinite(qp.upper), qp.upper, INFINITE)
-        sense = np.where(np.isclose(lower, upper, rtol=0.0, atol=1e-12), DAQP_EQUALITY, 0).astype(
-            ctypes.c_int
-        )
-        sense[(sense == 0) & self._active] = DAQP_ACTIVE
+        lower = np.maximum(qp.lower, -INFINITE)
+        upper = np.minimum(qp.upper, INFINITE)
+        equality = np.abs(upper - lower) <= 1e-12
+        sense = np.zeros(len(lower), dtype=ctypes.c_int)
+        sense[equality] = DAQP_EQUALITY
+        sense[~equality & self._active] = DAQP_ACTIVE
         x, _, exitflag, info = daqp.solve(
             np.ascontiguousarray(qp.P),
             np.ascontiguousarray(qp.q),
@@ -183,12 +183,14 @@ def elastic(qp: QP, soft: np.ndarray, penalty: float, curvature: float) -> QP:
     (a soft row must be one-sided). The relaxation is always feasible when the hard rows are.
     """
     soft_rows = np.flatnonzero(soft)
-    n, k = qp.shape[1], len(soft_rows)
-    sign = np.where(np.isfinite(qp.lower[soft_rows]), 1.0, -1.0)
-    coupling = np.zeros((qp.shape[0], k))
-    coupling[soft_rows, np.arange(k)] = sign
-    A = np.block([[qp.A, coupling], [np.zeros((k, n)), np.eye(k)]])
-    P = np.block([[qp.P, np.zeros((n, k))], [np.zeros((k, n)), curvature * np.eye(k)]])
+    (m, n), k = qp.shape, len(soft_rows)
+    A = np.zeros((m + k, n + k))
+    A[:m, :n] = qp.A
+    A[soft_rows, n + np.arange(k)] = np.where(np.isfinite(qp.lower[soft_rows]), 1.0, -1.0)
+    A[m + np.arange(k), n + np.arange(k)] = 1.0
+    P = np.zeros((n + k, n + k))
+    P[:n, :n] = qp.P
+    P[n + np.arange(k), n + np.arange(k)] = curvature
     names = qp.row_names + [f"slack:{qp.row_names[i]}" for i in soft_rows]
     return QP(
         P,
