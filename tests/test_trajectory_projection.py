@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import kinesynth as ks
+from kinesynth.solvers import trajectory
 from kinesynth.solvers.linearisation import DISTANCE_TOLERANCE
 
 MARGIN = 0.01
@@ -66,6 +68,32 @@ def test_path_through_self_collision_comes_out_collision_free(name: str, start: 
     assert deviation[colliding].max() > 1e-2  # and it did move where it had to
     assert result.changed_samples >= len(colliding)
     assert result.min_distance.shape == (traj.n_samples,)
+
+
+def test_joints_no_collision_row_involves_keep_their_input_exactly() -> None:
+    """Only collision rows couple joints; a joint outside all of them (talos's head, which the left
+    arm's sweep never nears) has the optimal correction zero: corrections land on the right joints."""
+    name, start, changes = CASES[1]
+    robot = ks.load_robot(name)
+    traj = sweep(robot, start, changes)
+    out = ks.project_trajectory(robot, traj, margin=MARGIN).trajectory
+    head = [robot.joint_index(j) for j in ("head_1_joint", "head_2_joint")]
+    np.testing.assert_array_equal(out.positions[:, head], traj.positions[:, head])
+    assert np.abs(out.positions - traj.positions).max() > 1e-2  # the arm did move
+
+
+def test_segment_joints_are_the_coupled_corrected_or_too_fast_ones() -> None:
+    robot = ks.load_robot("isac_arm")
+    traj = sweep(robot, "rest", {"right_elbow": 0.5}, samples=12)
+    problem = trajectory.make_problem(robot, traj, MARGIN, 10.0, None, None)
+    positions = problem.reference.copy()
+    n = robot.nq
+    C = sp.csr_matrix(([1.0, -1.0], ([0, 0], [1 * n + 2, 3 * n + 2])), shape=(1, 12 * n))
+    assert trajectory.segment_joints(problem, positions, C, range(0, 12)).tolist() == [2]
+    positions[5, 4] += 1e-3  # already corrected
+    positions[7, 0] = positions[6, 0] + 10.0  # far faster than the velocity limit allows
+    assert trajectory.segment_joints(problem, positions, C, range(0, 12)).tolist() == [0, 2, 4]
+    assert trajectory.segment_joints(problem, positions, C, range(8, 12)).tolist() == [2]
 
 
 def test_feasible_trajectory_comes_back_unchanged() -> None:
