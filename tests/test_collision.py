@@ -152,6 +152,7 @@ def test_broad_phase_skips_only_far_pairs(
         assert ours.exact[near].all(), f"{name} #{k}: pairs closer than {max_distance} were skipped"
         # coal's witnesses are kept for the pairs closer than max_distance (the ones linearised).
         witnessed = ours.exact & (ours.distance < max_distance)
+        np.testing.assert_array_equal(ours.witnessed, witnessed)
         for key, rows in (
             ("distance", ours.exact),
             ("point1", witnessed),
@@ -198,10 +199,16 @@ def test_bounds_from_a_nearby_posture_spare_only_pairs_they_prove_far(
     np.testing.assert_array_equal(bounded.distance[bounded.exact], plain.distance[bounded.exact])
 
 
-def test_known_bounds_must_have_one_value_per_pair(robots: dict[str, ks.Robot]) -> None:
+def test_known_bounds_and_reference_are_checked(robots: dict[str, ks.Robot]) -> None:
     robot = robots["isac_arm"]
+    q = robot.posture("neutral")
     with pytest.raises(ks.InvalidInputError, match="known_bounds"):
-        robot.collision_distances(robot.posture("neutral"), 0.02, known_bounds=np.zeros(1))
+        robot.collision_distances(q, 0.02, known_bounds=np.zeros(1))
+    with pytest.raises(ks.InvalidInputError, match="no NaN"):
+        robot.collision_distances(q, 0.02, known_bounds=np.full(len(robot.collision_pairs), np.nan))
+    other = robots["ur5"].collision_distances(robots["ur5"].posture("neutral"))
+    with pytest.raises(ks.InvalidInputError, match="reference must be distances of robot 'isac_arm'"):
+        robot.collision_distances(q, 0.02, reference=other)
 
 
 def test_a_common_motion_of_both_bodies_leaves_the_reference_bound_intact(

@@ -82,7 +82,7 @@ def test_joints_no_collision_row_involves_keep_their_input_exactly() -> None:
     assert np.abs(out.positions - traj.positions).max() > 1e-2  # the arm did move
 
 
-def test_segment_joints_are_the_coupled_corrected_or_too_fast_ones() -> None:
+def test_segment_joints_are_the_coupled_or_corrected_ones() -> None:
     robot = ks.load_robot("isac_arm")
     traj = sweep(robot, "rest", {"right_elbow": 0.5}, samples=12)
     problem = trajectory.make_problem(robot, traj, MARGIN, 10.0, None, None)
@@ -91,9 +91,31 @@ def test_segment_joints_are_the_coupled_corrected_or_too_fast_ones() -> None:
     C = sp.csr_matrix(([1.0, -1.0], ([0, 0], [1 * n + 2, 3 * n + 2])), shape=(1, 12 * n))
     assert trajectory.segment_joints(problem, positions, C, range(0, 12)).tolist() == [2]
     positions[5, 4] += 1e-3  # already corrected
-    positions[7, 0] = positions[6, 0] + 10.0  # far faster than the velocity limit allows
-    assert trajectory.segment_joints(problem, positions, C, range(0, 12)).tolist() == [0, 2, 4]
-    assert trajectory.segment_joints(problem, positions, C, range(8, 12)).tolist() == [2]
+    assert trajectory.segment_joints(problem, positions, C, range(0, 12)).tolist() == [2, 4]
+    assert trajectory.segment_joints(problem, positions, C, range(7, 12)).tolist() == [2]
+
+
+def test_segment_qp_without_uncoupled_joints_gives_the_full_qps_correction() -> None:
+    """Leaving out the joints no collision row involves does not change the step."""
+    name, start, changes = CASES[1]
+    robot = ks.load_robot(name)
+    problem = trajectory.make_problem(robot, sweep(robot, start, changes), MARGIN, 10.0, None, None)
+    positions = problem.reference.copy()
+    evaluations = trajectory.evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
+    flags = trajectory.sample_flags(problem, positions, evaluations)
+    reduced, _ = trajectory.solve(problem, positions, evaluations, 0.3, flags)
+    every_joint = trajectory.segment_joints
+    try:
+        trajectory.segment_joints = lambda problem, *_: np.arange(problem.shape[1])
+        full, _ = trajectory.solve(problem, positions, evaluations, 0.3, flags)
+    finally:
+        trajectory.segment_joints = every_joint
+    qp = trajectory.build_qp(
+        problem, positions, evaluations, 0.3, trajectory.segments(flags, trajectory.WINDOW)[0]
+    )
+    assert 0 < len(qp.joints) < robot.nq
+    np.testing.assert_allclose(reduced, full, atol=1e-6)
+    assert np.abs(full).max() > 1e-2
 
 
 def test_feasible_trajectory_comes_back_unchanged() -> None:

@@ -2,7 +2,8 @@
 
 Each link's collision meshes are replaced by their convex hull ("enclosing convex polyhedra");
 primitives (boxes, cylinders, spheres, capsules) are kept. Distances between convex shapes come from
-coal's GJK/EPA through Pinocchio; a bounding-sphere broad phase skips pairs that are certainly far.
+coal's GJK/EPA through Pinocchio; pairs that a proven lower bound (bounding spheres, bounds carried
+from a nearby posture) places beyond the distance of interest skip it.
 """
 
 from __future__ import annotations
@@ -91,18 +92,19 @@ class CollisionDistances:
     """Signed distances of the active collision pairs at one posture (world frame, metres).
 
     ``normal`` points from body 1 to body 2, so that the distance grows along ``normal`` applied to
-    ``point2``. Pairs skipped by the broad phase (``exact`` False) carry the bounding-sphere lower
-    bound of their distance, which is at least the ``max_distance`` asked for. Witness points and
-    normals are coal's for the ``witnessed`` pairs (the exact pairs closer than ``max_distance``, or
-    every pair without one); the other pairs get points on their bounding spheres (computed when
-    first asked for).
+    ``point2``. Pairs that skipped the narrow phase (``exact`` False) carry the largest proven lower
+    bound of their distance (bounding-sphere gap, known bounds, a reference distance less the motion
+    since), which is at least the ``max_distance`` asked for. Witness points and normals are coal's for
+    the ``witnessed`` pairs (the exact pairs closer than ``max_distance``, or every pair without one);
+    every other pair, exact or not, gets points on its bounding spheres (computed when first asked
+    for), whose gap is not its distance.
     """
 
     distance: np.ndarray
     pair_names: tuple[tuple[str, str], ...]
     pairs: np.ndarray
     exact: np.ndarray = field(repr=False)
-    exact_points: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
+    coal_points: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
     spheres: SphereWitnesses | None = field(default=None, repr=False)
     witnessed: np.ndarray | None = field(default=None, repr=False)
     placements: np.ndarray | None = field(default=None, repr=False)  # (G, 4, 4) geometry placements
@@ -113,7 +115,7 @@ class CollisionDistances:
 
     @cached_property
     def _witnesses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        point1, point2, normal = (array.copy() for array in self.exact_points)
+        point1, point2, normal = (array.copy() for array in self.coal_points)
         skipped = np.flatnonzero(~self._witnessed)
         if len(skipped) and self.spheres is not None:
             self.spheres.fill(skipped, point1, point2, normal)
@@ -134,7 +136,7 @@ class CollisionDistances:
     def witnesses(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``point1``, ``point2``, ``normal`` of the given pairs (cheap when coal witnessed them all)."""
         if np.all(self._witnessed[rows]):
-            return tuple(array[rows] for array in self.exact_points)  # type: ignore[return-value]
+            return tuple(array[rows] for array in self.coal_points)  # type: ignore[return-value]
         return tuple(array[rows] for array in self._witnesses)  # type: ignore[return-value]
 
     def __len__(self) -> int:
@@ -368,19 +370,28 @@ class CollisionChecker:
 
     def motion_bound(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """How far any point of the second body of each pair in ``rows`` has moved relative to the first
-        between two sets of placements (G, 4, 4): a bound on the change of the pair's distance.
+        between two sets of placements (G, 4, 4), or the first relative to the second, whichever bound
+        is smaller: a bound on the change of the pair's distance.
 
         With the relative placement (R, t) of body 2 in body 1's frame, a point x of body 2 (|x| ≤ r, the
         bounding radius about its origin) moves by |Δt + ΔR x| ≤ |Δt| + ‖ΔR‖ r, ‖ΔR‖ = √(3 − tr(R₀ᵀR₁)).
         """
         first, second = self.pairs[rows, 0], self.pairs[rows, 1]
-        relative = [relative_placement(p[first], p[second]) for p in (before, after)]
-        (R0, t0), (R1, t1) = relative
+        (R0, t0), (R1, t1) = (relative_placement(p[first], p[second]) for p in (before, after))
         turn = np.sqrt(np.maximum(3.0 - np.einsum("kij,kij->k", R0, R1), 0.0))
-        return np.linalg.norm(t1 - t0, axis=1) + turn * self.pair_radii[rows, 1]
+        second_moves = np.linalg.norm(t1 - t0, axis=1) + turn * self.pair_radii[rows, 1]
+        # The same argument with the roles swapped (body 1 in body 2's frame, the same turn).
+        (_, u0), (_, u1) = (relative_placement(p[second], p[first]) for p in (before, after))
+        first_moves = np.linalg.norm(u1 - u0, axis=1) + turn * self.pair_radii[rows, 0]
+        return np.minimum(second_moves, first_moves)
 
     def narrow_phase(self, pairs: np.ndarray) -> np.ndarray:
-        """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs."""
+        """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs.
+
+        This checker's ``GeometryData`` is its own: it is left with only ``pairs`` active.
+        """
+        if not len(pairs):
+            return np.zeros(0)
         data, requests, guesses = self.geometry_data, self.requests, self.cold_guesses
         data.deactivateAllCollisionPairs()
         rows = pairs.tolist()

@@ -223,10 +223,19 @@ class Robot:
         """
         if max_distance is not None and not np.isfinite(max_distance):
             raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
-        if known_bounds is not None and np.shape(known_bounds) != (len(self._checker.pairs),):
+        pairs = len(self._checker.pairs)
+        if known_bounds is not None and (
+            np.shape(known_bounds) != (pairs,) or np.any(np.isnan(known_bounds))
+        ):
             raise InvalidInputError(
-                f"known_bounds must have one value per collision pair ({len(self._checker.pairs)}), "
-                f"got shape {np.shape(known_bounds)}"
+                f"known_bounds must be {pairs} lower bounds (one per collision pair, -inf when unknown, "
+                f"no NaN), got shape {np.shape(known_bounds)}"
+            )
+        if reference is not None and (
+            reference.pair_names is not self._checker.pair_names or reference.placements is None
+        ):
+            raise InvalidInputError(
+                f"reference must be distances of robot {self.name!r} returned by collision_distances"
             )
         data = self.update_kinematics(q, base_pose)
         return self._checker.distances(data, max_distance, known_bounds, reference)

@@ -203,7 +203,7 @@ def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
 
 
 def collision_block(
-    problem: Problem, evaluations: list[linearisation.Evaluation], samples: range
+    problem: Problem, evaluations: list, samples: range
 ) -> tuple[sp.csr_matrix, np.ndarray, list]:
     """Stacked linearised collision rows of the ``samples`` (block diagonal over time)."""
     n = problem.shape[1]
@@ -211,7 +211,8 @@ def collision_block(
     columns = linearisation.variable_columns(problem.request)
     blocks, offsets, lowers, names = [], [], [], []
     for i, t in enumerate(samples):
-        if isinstance(evaluations[t], Screened):  # every pair beyond the activation distance: no rows
+        # ``detailed`` ran first: a sample still screened has every pair beyond the activation distance.
+        if isinstance(evaluations[t], Screened):
             continue
         rows, lower, row_names = linearisation.collision_rows(
             problem.request, evaluations[t], columns, linearisation.MAX_STEP
@@ -258,19 +259,17 @@ class SegmentQP:
 
 
 def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, extended: range) -> np.ndarray:
-    """The joints a segment's QP must move: those in a collision row, or already corrected, or too fast.
+    """The joints a segment's QP must move: those in a collision row, or already corrected.
 
     The objective, limits and velocity rows are separate per joint; only collision rows couple joints.
-    A joint outside every collision row, with no correction yet and within its velocity bounds, has the
-    optimal correction zero, so it is left out of the QP.
+    A joint outside every collision row and with no correction yet sits at its optimum, zero
+    correction (its input steps are within the velocity bounds, which are never tighter than them),
+    so it is left out of the QP.
     """
-    n = problem.shape[1]
-    used = np.zeros(n, dtype=bool)
-    used[np.unique(C.indices % n)] = True
+    used = np.zeros(problem.shape[1], dtype=bool)
+    used[np.unique(C.indices % problem.shape[1])] = True
     window = slice(extended.start, extended.stop)
     used |= np.any(positions[window] != problem.reference[window], axis=0)
-    steps = np.abs(np.diff(positions[window], axis=0))
-    used |= np.any(steps > problem.step_bound[extended.start : extended.stop - 1], axis=0)
     return np.flatnonzero(used)
 
 
