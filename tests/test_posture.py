@@ -10,6 +10,7 @@ import kinesynth as ks
 from kinesynth.robots.support import support_polygon
 from kinesynth.solvers import linearisation as L
 from kinesynth.solvers import posture as P
+from kinesynth.solvers import qp as qp_module
 from kinesynth.solvers.qp import DAQPWorkspace, OSQPWorkspace, solve_cvxpy
 
 MARGIN = 0.01
@@ -170,6 +171,17 @@ def test_backends_agree_with_cvxpy_on_the_linearised_qp(name: str, backend: str)
             np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
             compared += 1
     assert compared >= 5
+
+
+def test_osqp_resumes_to_the_tight_tolerance_when_polishing_fails(monkeypatch: pytest.MonkeyPatch) -> None:
+    """ADMM stops at a loose tolerance and relies on polishing; without it the solve is resumed."""
+    monkeypatch.setitem(qp_module.OSQP_SETTINGS, "polishing", False)  # every polish "fails"
+    robot = ks.load_robot("talos")
+    for qp in linearised_problems(robot, 4):
+        ours = backend_workspace("osqp", qp).solve(qp)
+        reference = solve_cvxpy(qp)
+        if ours.status == "solved":
+            np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
 
 
 def test_cvxpy_backend_gives_a_verified_posture() -> None:

@@ -18,10 +18,12 @@ import scipy.sparse as sp
 
 from kinesynth.errors import InvalidInputError
 
-#: OSQP settings tight enough for verified limits (OSQP's defaults stop at 1e-3).
+#: OSQP settings. ADMM stops at 1e-5 and polishing then solves the equality system of the active set
+#: it found, which is exact to rounding when it succeeds; when polishing fails, the solve is resumed to
+#: ``TIGHT_EPS``, tight enough for verified limits (OSQP's defaults stop at 1e-3).
 OSQP_SETTINGS = {
-    "eps_abs": 1e-7,
-    "eps_rel": 1e-7,
+    "eps_abs": 1e-5,
+    "eps_rel": 1e-5,
     "eps_prim_inf": 1e-4,
     "eps_dual_inf": 1e-4,
     "max_iter": 10000,
@@ -30,6 +32,7 @@ OSQP_SETTINGS = {
     "verbose": False,
     "check_termination": 5,
 }
+TIGHT_EPS = 1e-7
 SOLVED = "solved"
 INFEASIBLE = "infeasible"
 FAILED = "failed"
@@ -117,6 +120,10 @@ class OSQPWorkspace:
             self._solver.update(q=qp.q, l=qp.lower, u=qp.upper, Px=Px, Ax=Ax)
         assert self._solver is not None
         result = self._solver.solve(raise_error=False)
+        if result.info.status_val in (1, 2) and result.info.status_polish != 1:  # polishing failed
+            self._solver.update_settings(eps_abs=TIGHT_EPS, eps_rel=TIGHT_EPS)
+            result = self._solver.solve(raise_error=False)
+            self._solver.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"], eps_rel=OSQP_SETTINGS["eps_rel"])
         self.solves += 1
         status_value = result.info.status_val
         if status_value in (1, 2):
