@@ -39,6 +39,10 @@ from kinesynth.solvers.qp import SOLVED, QPSolution
 
 #: The trust region is not shrunk below this (rad): the iteration ends there.
 MIN_STEP = 1e-3
+#: Restoration gives up when its trust region falls below this (rad): the violation has stopped
+#: falling, and the caller's fallback (a start from the robot's reference posture) is cheaper than
+#: halving on.
+MIN_RESTORATION_STEP = 0.02
 #: A feasible iterate whose next SQP step is smaller than this (max-norm, rad) ends the iteration:
 #: it is within about this distance of the projection.
 STEP_TOLERANCE = 1e-4
@@ -165,9 +169,9 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
         if feasible and rejected_last:  # twice no better from a feasible iterate: it is as good as it gets
             return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
         radius, rejected_last = 0.5 * radius, True
-        if radius < MIN_STEP:
-            if feasible:
-                return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
+        if feasible and radius < MIN_STEP:
+            return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
+        if not feasible and radius < MIN_RESTORATION_STEP:
             return infeasible(request, evaluation, solution, iteration, requested)
     if not evaluation.violations:
         return result_from(
