@@ -146,6 +146,7 @@ class Outcome:
     iterations: int = 0
     shortfall: float = 0.0
     limit_excess: float = 0.0
+    gap: float = float("nan")  # ½‖q − q_des‖² (rad²): how close the result is to the request
 
     @property
     def verified(self) -> bool:
@@ -180,11 +181,18 @@ def timed(call: Callable[[], object]) -> tuple[float, object]:
 
 
 def verified_outcome(
-    robot: ks.Robot, ms: float, q: np.ndarray, base_pose: np.ndarray | None, iterations: int, checks: Checks
+    robot: ks.Robot,
+    ms: float,
+    q: np.ndarray,
+    base_pose: np.ndarray | None,
+    iterations: int,
+    checks: Checks,
+    desired: np.ndarray,
 ) -> Outcome:
     failed, shortfall = verify(robot, q, base_pose, checks)
     excess = float(np.max(np.maximum(q - robot.upper, robot.lower - q), initial=0.0))
-    return Outcome(ms, failed, None, iterations, shortfall, excess)
+    gap = 0.5 * float(np.sum((q - desired) ** 2))
+    return Outcome(ms, failed, None, iterations, shortfall, excess, gap)
 
 
 def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str) -> Outcome:
@@ -202,7 +210,7 @@ def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str) -> Ou
     if isinstance(result, Exception):
         return Outcome(ms, ("failure",), f"{type(result).__name__}: {str(result)[:80]}")
     assert isinstance(result, posture.PostureResult)
-    return verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks)
+    return verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks, q)
 
 
 @cache
@@ -228,7 +236,7 @@ def run_peer(robot: ks.Robot, peer: PlacoPeer, q: np.ndarray, checks: Checks) ->
         return Outcome(ms, ("failure",), f"{type(result).__name__}: {str(result)[:80]}")
     if result.error is not None:
         return Outcome(ms, ("failure",), result.error.split(" (")[0], result.iterations)
-    return verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks)
+    return verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks, q)
 
 
 def placo_margin(robot: ks.Robot) -> tuple[float, str | None]:
@@ -305,9 +313,10 @@ def cell(values: np.ndarray, q: float) -> str:
 def markdown(rows: Sequence[Row]) -> str:
     header = (
         "| robot | request set | method | requests | median ms | p95 ms | verified-feasible % | failures | "
-        "median iterations | ratio (PlaCo median / median) | not verified because |"
+        "median iterations | ratio (PlaCo median / median) | median ½‖q − q_des‖² of verified (rad²) | "
+        "not verified because |"
     )
-    lines = [header, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    lines = [header, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     order = ("near", "wild", "no frames", "feet + balance")
     for row in sorted(
         rows, key=lambda r: (ROBOTS.index(r.robot), order.index(r.request_set), METHODS.index(r.method))
@@ -336,9 +345,11 @@ def markdown(rows: Sequence[Row]) -> str:
             )
         if kinds:
             why += " (" + ", ".join(f"{kind} ×{count}" for kind, count in kinds.most_common()) + ")"
+        gaps = np.array([o.gap for o in row.outcomes if o.verified])
+        closeness = f"{np.median(gaps):.4f}" if len(gaps) else "—"
         lines.append(
             f"| {row.robot} | {row.request_set} | {row.method} | {n} | {cell(times, 50)} | "
-            f"{cell(times, 95)} | {verified:.1f} | {failures} | {iterations:g} | {ratio} | {why} |"
+            f"{cell(times, 95)} | {verified:.1f} | {failures} | {iterations:g} | {ratio} | {closeness} | {why} |"
         )
     return "\n".join(lines)
 
@@ -394,6 +405,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(
         "\nratio: PlaCo's median over the same requests divided by the method's median "
         "(> 1: faster than PlaCo)."
+    )
+    print(
+        "½‖q − q_des‖²: the objective, over the actuated joints, of the results that verify (smaller is "
+        "closer to the request; PlaCo's verified results are a different, easier subset)."
     )
     print(
         "failures: calls that raised (ours: InfeasibleError, or another exception named in the last column; "
