@@ -216,7 +216,7 @@ def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str) -> Ou
 @cache
 def reference_start(robot: ks.Robot) -> np.ndarray:
     """Where ours restarts when the clipped request cannot be made feasible (its reference posture)."""
-    return robot.posture(posture.reference_posture(robot))
+    return robot.posture(robot.clearest_posture)
 
 
 def run_peer(robot: ks.Robot, peer: PlacoPeer, q: np.ndarray, checks: Checks) -> Outcome:

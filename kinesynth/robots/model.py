@@ -248,15 +248,18 @@ class Robot:
         torso); projections cap a pair's margin at this clearance so the robot's own postures stay
         feasible.
         """
-        distances = [self.collision_distances(self._postures[name]).distance for name in self.posture_names]
+        distances = [d.distance for d in self._named_distances.values()]
         return np.min(distances, axis=0) if distances else np.zeros(0)
 
     @cached_property
     def clearest_posture(self) -> str:
         """The named posture with the largest minimum clearance (a safe place to start from)."""
-        return max(
-            self.posture_names, key=lambda name: self.collision_distances(self._postures[name]).min_distance
-        )
+        return max(self.posture_names, key=lambda name: self._named_distances[name].min_distance)
+
+    @cached_property
+    def _named_distances(self) -> dict[str, CollisionDistances]:
+        """Exact distances of every pair at each named posture."""
+        return {name: self.collision_distances(self._postures[name]) for name in self.posture_names}
 
     @cached_property
     def pair_sweep(self) -> np.ndarray:

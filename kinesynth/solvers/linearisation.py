@@ -103,6 +103,11 @@ class Request:
     backend: str
     max_iterations: int
 
+    @property
+    def activation_distance(self) -> float:
+        """Pairs closer than this (m) are linearised, so their distances must be exact."""
+        return self.margin + ACTIVATION
+
 
 @dataclass
 class Evaluation:
@@ -209,7 +214,7 @@ def evaluate(
     robot = request.robot
     q, base = actuated(request, configuration), base_of(request, configuration)
     distances = robot.collision_distances(
-        q, request.margin + ACTIVATION, base, known_bounds, None if reference is None else reference.distances
+        q, request.activation_distance, base, known_bounds, None if reference is None else reference.distances
     )
     data = robot.data
     errors = [
@@ -253,7 +258,7 @@ def collision_rows(
     p of a body moves at v_O + ω × p, so nᵀJ_p = nᵀJ_v + (p × n)ᵀJ_ω over the joints that carry the body.
     """
     robot, distances = request.robot, evaluation.distances
-    near = np.flatnonzero(distances.distance < request.margin + ACTIVATION)
+    near = np.flatnonzero(distances.distance < request.activation_distance)
     if not len(near):
         return np.zeros((0, len(columns))), np.zeros(0), []
     pin.computeJointJacobians(robot.model, robot.data, evaluation.configuration)

@@ -288,12 +288,7 @@ def project_posture(
             raise
     # The clipped request is in a collision the local SQP cannot undo: approach the request from the
     # robot's own reference posture instead, which is feasible for the capped pair margins.
-    return sqp(request, robot.to_configuration(robot.posture(reference_posture(robot)), base_pose))
-
-
-def reference_posture(robot: Robot) -> str:
-    """The named posture with the largest minimum clearance: the fallback start of the SQP."""
-    return robot.clearest_posture
+    return sqp(request, robot.to_configuration(robot.posture(robot.clearest_posture), base_pose))
 
 
 def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object) -> PostureResult:

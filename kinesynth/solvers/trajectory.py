@@ -186,7 +186,7 @@ def sweep_drift(robot: Robot, positions: np.ndarray, rows: np.ndarray) -> np.nda
 
 def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples: range) -> None:
     """Replace screened samples in ``samples`` by full evaluations (their collision rows are needed)."""
-    reach = problem.request.margin + linearisation.ACTIVATION
+    reach = problem.request.activation_distance
     for t in samples:
         evaluation = evaluations[t]
         if isinstance(evaluation, Screened) and evaluation.bounds.min() < reach:
