@@ -167,14 +167,6 @@ class CollisionDistances:
         return np.flatnonzero(self.distance < threshold)
 
 
-def relative_placement(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotations (K, 3, 3) and translations (K, 3) of the ``second`` placements (K, 4, 4) in the
-    frames of the ``first``."""
-    rotation = np.einsum("kji,kjl->kil", first[:, :3, :3], second[:, :3, :3])
-    translation = np.einsum("kji,kj->ki", first[:, :3, :3], second[:, :3, 3] - first[:, :3, 3])
-    return rotation, translation
-
-
 def link_name(model: pin.Model, geometry_model: pin.GeometryModel, index: int) -> str:
     """The link (body frame) name a geometry object is attached to."""
     return model.frames[geometry_model.geometryObjects[index].parentFrame].name
@@ -373,17 +365,21 @@ class CollisionChecker:
         between two sets of placements (G, 4, 4), or the first relative to the second, whichever bound
         is smaller: a bound on the change of the pair's distance.
 
-        With the relative placement (R, t) of body 2 in body 1's frame, a point x of body 2 (|x| ≤ r, the
-        bounding radius about its origin) moves by |Δt + ΔR x| ≤ |Δt| + ‖ΔR‖ r, ‖ΔR‖ = √(3 − tr(R₀ᵀR₁)).
+        With W_g = M_g,after M_g,before⁻¹ the world displacement of body g, a point y of body 2 (|y − c₂| ≤ r₂
+        about its centre before) moves relative to body 1 by |W₂y − W₁y| ≤ |Δc − R_W₁ Δc₀| + ‖R_W₂ − R_W₁‖ r₂,
+        Δc₀, Δc the centre gaps c₂ − c₁ before and after, ‖R_W₂ − R_W₁‖ = √(3 − tr(R_W₁ᵀR_W₂)).
         """
+        turned = after[:, :3, :3] @ before[:, :3, :3].swapaxes(1, 2)  # R_W of every geometry
         first, second = self.pairs[rows, 0], self.pairs[rows, 1]
-        (R0, t0), (R1, t1) = (relative_placement(p[first], p[second]) for p in (before, after))
-        turn = np.sqrt(np.maximum(3.0 - np.einsum("kij,kij->k", R0, R1), 0.0))
-        second_moves = np.linalg.norm(t1 - t0, axis=1) + turn * self.pair_radii[rows, 1]
-        # The same argument with the roles swapped (body 1 in body 2's frame, the same turn).
-        (_, u0), (_, u1) = (relative_placement(p[second], p[first]) for p in (before, after))
-        first_moves = np.linalg.norm(u1 - u0, axis=1) + turn * self.pair_radii[rows, 0]
-        return np.minimum(second_moves, first_moves)
+        R1, R2 = turned[first], turned[second]
+        gap_before = before[second, :3, 3] - before[first, :3, 3]
+        gap_after = after[second, :3, 3] - after[first, :3, 3]
+        turn = np.sqrt(np.maximum(3.0 - np.einsum("kij,kij->k", R1, R2), 0.0))
+        second_moves = np.linalg.norm(gap_after - np.einsum("kij,kj->ki", R1, gap_before), axis=1)
+        # The same argument with the roles swapped (body 1 relative to body 2, the same turn).
+        first_moves = np.linalg.norm(gap_after - np.einsum("kij,kj->ki", R2, gap_before), axis=1)
+        radii = self.pair_radii[rows]
+        return np.minimum(second_moves + turn * radii[:, 1], first_moves + turn * radii[:, 0])
 
     def narrow_phase(self, pairs: np.ndarray) -> np.ndarray:
         """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs.

@@ -26,7 +26,6 @@ from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot
 from kinesynth.robots.support import SupportPolygon, support_polygon
 from kinesynth.solvers.qp import (
-    INFEASIBLE,
     QP,
     SOLVED,
     DAQPWorkspace,
@@ -430,33 +429,30 @@ def run_qp(request: Request, qp: QP, key: tuple) -> QPSolution:
     if request.backend == "daqp":
         per_robot = _WORKSPACES.setdefault(request.robot, {})
         solver = per_robot.setdefault((*key, "daqp"), DAQPWorkspace(qp.shape))
-        solution = solver.solve(qp)
-        if solution.status == INFEASIBLE and key[-1] == "exact":  # name the conflict with OSQP's certificate
-            return workspace(request, key, qp.shape).solve(qp)
-        return solution
+        return solver.solve(qp)
     return workspace(request, key, qp.shape).solve(qp)
 
 
 def solve_step(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> tuple[QPSolution, QP]:
-    """One SQP step: the linearised QP from a feasible iterate, its l1 elastic relaxation otherwise.
+    """One SQP step: the linearised QP, or its l1 elastic relaxation when that is infeasible.
 
-    From an infeasible iterate (or when the exact QP fails) the elastic QP reduces the violation as far
-    as the hard rows allow; the step's ``conflicts`` then name the relaxed rows it could not satisfy and
-    the hard rows (joint limits, fixed frames) that hold it back.
+    From an infeasible iterate the linearised QP has the restoration objective (``build_qp``) and is
+    usually feasible near the feasible set; when it is not, the elastic QP reduces the violation as
+    far as the hard rows allow, and the step's ``conflicts`` name the relaxed rows it could not satisfy
+    and the hard rows (joint limits, fixed frames) that hold it back.
     """
     qp, key = build_qp(request, evaluation, radius)
-    if not evaluation.violations:
-        solution = run_qp(request, qp, (*key, "exact"))
-        if solution.status == SOLVED:
-            return solution, qp
+    solution = run_qp(request, qp, (*key, "exact"))
+    if solution.status == SOLVED:
+        return solution, qp
     soft = soft_rows(request, key, qp.shape[0])
     relaxed_qp = elastic(qp, soft, ELASTIC_PENALTY, ELASTIC_CURVATURE)
     relaxed = run_qp(request, relaxed_qp, (*key, "elastic"))
     if relaxed.status != SOLVED and request.backend == "osqp":
         relaxed = solve_cvxpy(relaxed_qp)  # the interior-point reference is slower but never stalls
-    if relaxed.status != SOLVED:  # the hard rows alone conflict: name them from the exact QP's certificate
-        exact = run_qp(request, qp, (*key, "exact"))
-        return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, exact.conflicts), qp
+    if relaxed.status != SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
+        conflicts = solution.conflicts or workspace(request, (*key, "exact"), qp.shape).solve(qp).conflicts
+        return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, conflicts), qp
     n = qp.shape[1]
     step_solution = QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations)
     soft_index = np.flatnonzero(soft)
