@@ -263,3 +263,36 @@ def test_bad_input_is_named(kwargs: dict, match: str) -> None:
     arguments = {"q_desired": robot.posture("rest"), **kwargs}
     with pytest.raises(ks.InvalidInputError, match=match):
         ks.project_posture(robot, **arguments)
+
+
+def elastic_solves(robot: ks.Robot) -> int:
+    return sum(ws.solves for key, ws in L._WORKSPACES.get(robot, {}).items() if "elastic" in key)
+
+
+def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> None:
+    """From an infeasible iterate the step is the exact linearised QP's solution while that QP is
+    feasible; once it is not (a balance margin no posture meets), the elastic QP takes over for the
+    rest of the request and names the conflict."""
+    robot = ks.load_robot("talos")
+    standing = robot.posture("standing")
+    exact_steps, elastic_before = 0, elastic_solves(robot)
+    for q in random_requests(robot, 12, seed=3)[::3]:  # near the neutral posture, mostly colliding
+        request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "daqp", 50, 0.01)
+        evaluation = L.evaluate(request, start)
+        step, qp = L.solve_step(request, evaluation)
+        exact = DAQPWorkspace(qp.shape).solve(qp)
+        if evaluation.violations and exact.status == "solved":
+            assert request.restore_exactly and elastic_solves(robot) == elastic_before
+            np.testing.assert_allclose(step.x, exact.x, atol=1e-9)
+            exact_steps += 1
+    assert exact_steps >= 2
+
+    request, start = L.make_request(
+        robot, standing, standing, MARGIN, "feet", True, None, None, "daqp", 50, 0.4
+    )
+    evaluation = L.evaluate(request, start)
+    assert "balance:support_polygon" in evaluation.violations
+    step, qp = L.solve_step(request, evaluation)
+    assert DAQPWorkspace(qp.shape).solve(qp).status == "infeasible"
+    assert not request.restore_exactly and elastic_solves(robot) > elastic_before
+    assert step.status == "solved" and any(c.startswith("balance") for c in step.conflicts), step.conflicts

@@ -101,6 +101,10 @@ class Request:
     free_base: bool
     backend: str
     max_iterations: int
+    #: Whether steps from infeasible iterates try the linearised QP before its elastic relaxation. Cleared
+    #: the first time that QP is infeasible: its conflict (limits, frames, pairs that cannot all move
+    #: apart) tends to last the whole restoration, and proving infeasibility costs OSQP iterations.
+    restore_exactly: bool = True
 
     @property
     def activation_distance(self) -> float:
@@ -437,21 +441,25 @@ def solve_step(request: Request, evaluation: Evaluation, radius: float = MAX_STE
     """One SQP step: the linearised QP, or its l1 elastic relaxation when that is infeasible.
 
     From an infeasible iterate the linearised QP has the restoration objective (``build_qp``) and is
-    usually feasible near the feasible set; when it is not, the elastic QP reduces the violation as
-    far as the hard rows allow, and the step's ``conflicts`` name the relaxed rows it could not satisfy
+    usually feasible near the feasible set (until it first is not: ``Request.restore_exactly``); the
+    elastic QP reduces the violation as far as the hard rows allow, and the step's ``conflicts`` name the relaxed rows it could not satisfy
     and the hard rows (joint limits, fixed frames) that hold it back.
     """
     qp, key = build_qp(request, evaluation, radius)
-    solution = run_qp(request, qp, (*key, "exact"))
-    if solution.status == SOLVED:
-        return solution, qp
+    conflicts: tuple[str, ...] = ()
+    if request.restore_exactly or not evaluation.violations:
+        solution = run_qp(request, qp, (*key, "exact"))
+        if solution.status == SOLVED:
+            return solution, qp
+        conflicts = solution.conflicts
+        request.restore_exactly = request.restore_exactly and not evaluation.violations
     soft = soft_rows(request, key, qp.shape[0])
     relaxed_qp = elastic(qp, soft, ELASTIC_PENALTY, ELASTIC_CURVATURE)
     relaxed = run_qp(request, relaxed_qp, (*key, "elastic"))
     if relaxed.status != SOLVED and request.backend == "osqp":
         relaxed = solve_cvxpy(relaxed_qp)  # the interior-point reference is slower but never stalls
     if relaxed.status != SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
-        conflicts = solution.conflicts or workspace(request, (*key, "exact"), qp.shape).solve(qp).conflicts
+        conflicts = conflicts or workspace(request, (*key, "exact"), qp.shape).solve(qp).conflicts
         return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, conflicts), qp
     n = qp.shape[1]
     step_solution = QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations)
