@@ -17,6 +17,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -110,6 +111,22 @@ class Request:
     def activation_distance(self) -> float:
         """Pairs closer than this (m) are linearised, so their distances must be exact."""
         return self.margin + ACTIVATION
+
+    @cached_property
+    def columns(self) -> np.ndarray:
+        """Velocity indices of the QP variables: the base's six (when free) and the actuated joints."""
+        base = np.arange(6) if self.free_base else np.zeros(0, dtype=int)
+        return np.concatenate([base, self.robot.v_index])
+
+    @cached_property
+    def hessian(self) -> np.ndarray:
+        """W of the step QP: the joint weights, and a small weight on the base's six velocities."""
+        n_base = len(self.columns) - self.robot.nq
+        return np.diag(np.concatenate([np.full(n_base, BASE_WEIGHT), self.weights]))
+
+    @cached_property
+    def limit_names(self) -> list[str]:
+        return [f"joint_limit:{j}" for j in self.robot.joint_names]
 
 
 @dataclass
@@ -247,9 +264,7 @@ def limit_violations(robot: Robot, q: np.ndarray) -> list[str]:
 
 def variable_columns(request: Request) -> np.ndarray:
     """Velocity indices of the QP variables: the base's six (when free) and the actuated joints."""
-    robot = request.robot
-    base = np.arange(6) if request.free_base else np.zeros(0, dtype=int)
-    return np.concatenate([base, robot.v_index])
+    return request.columns
 
 
 def collision_rows(
@@ -327,17 +342,18 @@ def frame_rows(
 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Rows Jlog6 · J_f and targets −log(M_f*⁻¹ M_f) of the fixed frames (6 each)."""
     robot = request.robot
+    if not request.frame_ids:
+        return np.zeros((0, len(columns))), np.zeros(0), []
+    pin.computeJointJacobians(robot.model, robot.data, evaluation.configuration)
     rows, targets, names = [], [], []
     for f, target, error in zip(
         request.frame_ids, request.frame_targets, evaluation.frame_errors, strict=True
     ):
-        jacobian = pin.computeFrameJacobian(robot.model, robot.data, evaluation.configuration, f, pin.LOCAL)
+        jacobian = pin.getFrameJacobian(robot.model, robot.data, f, pin.LOCAL)
         rows.append(pin.Jlog6(target.actInv(robot.data.oMf[f])) @ jacobian[:, columns])
         targets.append(-error)
         names += [f"fixed_frame:{robot.model.frames[f].name}"] * 6
     robot._fk_key = None
-    if not rows:
-        return np.zeros((0, len(columns))), np.zeros(0), []
     return np.vstack(rows), np.concatenate(targets), names
 
 
@@ -357,42 +373,37 @@ def balance_rows(
 
 def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> tuple[QP, tuple]:
     """The linearised QP at ``evaluation`` in the step dv (over ``variable_columns``), and its shape key."""
-    robot = request.robot
-    columns = variable_columns(request)
-    n_base = len(columns) - robot.nq
+    robot, columns = request.robot, request.columns
+    n, n_base = len(columns), len(columns) - robot.nq
     q = actuated(request, evaluation.configuration)
-    weights = np.concatenate([np.full(n_base, BASE_WEIGHT), request.weights])
     # Restoration (an infeasible iterate): the smallest step that satisfies the linearised rows, so that
     # the linearisation stays accurate; optimisation (a feasible iterate): the step towards the target.
-    pull = 0.0 if evaluation.violations else 1.0
-    gradient = np.concatenate(
-        [np.zeros(n_base), pull * request.weights * (q - actuated(request, request.target))]
-    )
-    limit_rows = np.zeros((robot.nq, len(columns)))
-    limit_rows[:, n_base:] = np.eye(robot.nq)
-    # A joint already at a limit may stay there (the inset only keeps the solver off the limit).
-    lower = np.maximum(np.minimum(robot.lower + LIMIT_INSET - q, np.maximum(robot.lower - q, 0.0)), -radius)
-    upper = np.minimum(np.maximum(robot.upper - LIMIT_INSET - q, np.minimum(robot.upper - q, 0.0)), radius)
-    upper = np.maximum(upper, lower)
+    gradient = np.zeros(n)
+    if not evaluation.violations:
+        gradient[n_base:] = request.weights * (q - actuated(request, request.target))
     c_rows, c_lower, c_names = collision_rows(request, evaluation, columns, radius)
-    slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(len(c_rows), 1)))))
-    c_pad = np.zeros((slots - len(c_rows), len(columns)))
     f_rows, f_target, f_names = frame_rows(request, evaluation, columns)
     b_rows, b_upper, b_names = balance_rows(request, evaluation, columns)
-    A = np.vstack([limit_rows, c_rows, c_pad, f_rows, b_rows])
-    names = (
-        [f"joint_limit:{j}" for j in robot.joint_names]
-        + c_names
-        + ["unused"] * len(c_pad)
-        + f_names
-        + b_names
+    slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(len(c_rows), 1)))))
+    # Row blocks: limits (nq), collision slots, fixed frames, support polygon edges.
+    starts = np.cumsum([0, robot.nq, slots, len(f_rows), len(b_rows)])
+    A = np.zeros((starts[-1], n))
+    lows, ups = np.full(starts[-1], -np.inf), np.full(starts[-1], np.inf)
+    A[: robot.nq, n_base:] = np.eye(robot.nq)
+    # A joint already at a limit may stay there (the inset only keeps the solver off the limit).
+    low = np.maximum(np.minimum(robot.lower + LIMIT_INSET - q, np.maximum(robot.lower - q, 0.0)), -radius)
+    up = np.minimum(np.maximum(robot.upper - LIMIT_INSET - q, np.minimum(robot.upper - q, 0.0)), radius)
+    lows[: robot.nq], ups[: robot.nq] = low, np.maximum(up, low)
+    A[starts[1] : starts[1] + len(c_rows)], lows[starts[1] : starts[1] + len(c_rows)] = c_rows, c_lower
+    A[starts[2] : starts[3]], lows[starts[2] : starts[3]], ups[starts[2] : starts[3]] = (
+        f_rows,
+        f_target,
+        f_target,
     )
-    lows = np.concatenate(
-        [lower, c_lower, np.full(len(c_pad), -np.inf), f_target, np.full(len(b_rows), -np.inf)]
-    )
-    ups = np.concatenate([upper, np.full(len(c_rows) + len(c_pad), np.inf), f_target, b_upper])
-    key = (len(columns), slots, len(f_rows), len(b_rows))
-    return QP(np.diag(weights), gradient, A, lows, ups, names), key
+    A[starts[3] :], ups[starts[3] :] = b_rows, b_upper
+    names = request.limit_names + c_names + ["unused"] * (slots - len(c_rows)) + f_names + b_names
+    key = (n, slots, len(f_rows), len(b_rows))
+    return QP(request.hessian, gradient, A, lows, ups, names), key
 
 
 def base_pattern(request: Request, key: tuple, shape: tuple[int, int]) -> np.ndarray:
