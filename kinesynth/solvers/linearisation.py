@@ -80,7 +80,9 @@ COLLISION_SLOTS = 16
 ELASTIC_PENALTY = 1e2
 
 
-ELASTIC_CURVATURE = 1e3
+#: Price of ½ m² of violation on top of that, which also conditions the elastic QP for ADMM: on g1's
+#: elastic QPs OSQP takes a median of about 95 iterations with 1e4, against 255 with 1e3.
+ELASTIC_CURVATURE = 1e4
 
 
 #: QP backends: OSQP (ADMM, persistent workspace), DAQP (dual active set), cvxpy/Clarabel (reference).
