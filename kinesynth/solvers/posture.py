@@ -83,15 +83,6 @@ class PostureResult:
         return self.status == STATUS_SOLVED
 
 
-# ------------------------------------------------------------------------------------------ inputs
-
-
-# -------------------------------------------------------------------------------------- evaluation
-
-
-# ---------------------------------------------------------------------------------------- the QP
-
-
 # ---------------------------------------------------------------------------------------- the SQP
 def step(request: Request, configuration: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Integrate the QP step on the configuration manifold; clamp the solver's last 1e-8 to the limits."""
