@@ -9,6 +9,12 @@ from kinesynth.errors import (
     TrajectoryFileError,
 )
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
+from kinesynth.solvers.klinokinesis import (
+    Klinokinesis,
+    KlinokinesisResult,
+    klinokinesis_maximize,
+    klinokinesis_minimize,
+)
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
 from kinesynth.solvers.trajectory import TrajectoryResult, project_trajectory
@@ -24,6 +30,8 @@ __all__ = [
     "KeyframeMotion",
     "KinesynthError",
     "KinesynthWarning",
+    "Klinokinesis",
+    "KlinokinesisResult",
     "PostureResult",
     "Robot",
     "RobotLoadError",
@@ -33,6 +41,8 @@ __all__ = [
     "TrajectoryResult",
     "Verb",
     "apply_edit",
+    "klinokinesis_maximize",
+    "klinokinesis_minimize",
     "list_robots",
     "load_robot",
     "project_posture",

@@ -67,7 +67,9 @@ def check_count(value: object, field: str, minimum: int = 1, maximum: int | None
 
 def check_real(value: object, field: str, low: float, high: float = math.inf, *, open_low: bool) -> float:
     """``value`` as a finite float in (low, high] (``open_low``) or [low, high], else an error."""
-    valid = f"a finite number {'>' if open_low else '>='} {low}" + (f" and <= {high}" if high < math.inf else "")
+    valid = f"a finite number {'>' if open_low else '>='} {low}" + (
+        f" and <= {high}" if high < math.inf else ""
+    )
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         raise InvalidInputError(f"{field} must be {valid}, got {value!r}")
     if (value <= low if open_low else value < low) or value > high:
@@ -139,28 +141,42 @@ class Klinokinesis:
         command = self.step * self.direction
         return command[0] if self.batch is None else command
 
-    def tell(self, improved: bool | ArrayLike | None = None, *, delta_E: float | ArrayLike | None = None) -> None:
+    def tell(
+        self, improved: bool | ArrayLike | None = None, *, delta_E: float | ArrayLike | None = None
+    ) -> None:
         """Report whether the last command improved things (``improved``, or ``delta_E > 0``).
 
         Improved runs keep their direction perturbed by η; the others draw a new uniform direction.
         """
         flags = self.improvement(improved, delta_E)
-        rng, count = self.rng, self.direction.shape[0]
-        kept = self.direction + self.eta * rng.standard_normal((count, self.dim)) if self.eta else self.direction
-        fresh = random_directions(rng, count, self.dim)
-        norm = np.linalg.norm(kept, axis=1, keepdims=True)
-        keep = flags[:, None] & (norm > 0.0)
-        self.direction = np.where(keep, kept / np.where(norm > 0.0, norm, 1.0), fresh)
+        direction = self.direction
+        if self.eta:
+            direction = direction + self.eta * self.rng.standard_normal(direction.shape)
+            norm = np.linalg.norm(direction, axis=1, keepdims=True)
+            flags = flags & (norm[:, 0] > 0.0)
+            direction /= np.where(norm > 0.0, norm, 1.0)
+        else:
+            direction = direction.copy()
+        redraw = ~flags
+        if redraw.any():
+            direction[redraw] = random_directions(self.rng, int(redraw.sum()), self.dim)
+        self.direction = direction
         self.steps += 1
 
-    def improvement(self, improved: bool | ArrayLike | None, delta_E: float | ArrayLike | None) -> NDArray[np.bool_]:
+    def improvement(
+        self, improved: bool | ArrayLike | None, delta_E: float | ArrayLike | None
+    ) -> NDArray[np.bool_]:
         """The improvement bits as a (B,) bool array, from exactly one of ``improved`` and ``delta_E``."""
         if (improved is None) == (delta_E is None):
             raise InvalidInputError("tell needs exactly one of improved (bool) and delta_E (number)")
         count = self.direction.shape[0]
         field = "improved" if delta_E is None else "delta_E"
         raw = np.asarray(improved if delta_E is None else delta_E)
-        if raw.dtype.kind not in "biuf" or raw.size != count or (self.batch is not None and raw.shape != (count,)):
+        if (
+            raw.dtype.kind not in "biuf"
+            or raw.size != count
+            or (self.batch is not None and raw.shape != (count,))
+        ):
             shape = "one bool or number" if self.batch is None else f"an array of shape ({count},)"
             raise InvalidInputError(f"{field} must be {shape}, got {raw!r}")
         raw = raw.reshape(count)
@@ -208,7 +224,13 @@ def klinokinesis_maximize(
 
 
 def run(
-    f: Callable[[FloatArray], float], x0: ArrayLike, eta: float, step: float, budget: int, seed: SeedLike, sign: float
+    f: Callable[[FloatArray], float],
+    x0: ArrayLike,
+    eta: float,
+    step: float,
+    budget: int,
+    seed: SeedLike,
+    sign: float,
 ) -> KlinokinesisResult:
     """The loop behind the two conveniences: minimise ``sign * f``."""
     if not callable(f):
@@ -367,7 +389,9 @@ def nu_for_eta(eta: float, n_states: int) -> float:
     eta = check_real(eta, "eta", 0.0, open_low=True)
     nu = eta * eta * n * n / (8.0 * np.pi**2)
     if nu > 0.5:
-        raise InvalidInputError(f"eta={eta!r} needs ν = {nu:.3g} > 1/2 with N={n}; use eta <= 2π/N = {2 * np.pi / n:.4g}")
+        raise InvalidInputError(
+            f"eta={eta!r} needs ν = {nu:.3g} > 1/2 with N={n}; use eta <= 2π/N = {2 * np.pi / n:.4g}"
+        )
     return nu
 
 

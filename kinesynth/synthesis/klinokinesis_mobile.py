@@ -184,7 +184,9 @@ def red_intervals(
     return pose, column, low, high
 
 
-def red_pixel_counts(camera: PanoramicCamera, poses: FloatArray, target: FloatArray, radius: float) -> NDArray[np.int64]:
+def red_pixel_counts(
+    camera: PanoramicCamera, poses: FloatArray, target: FloatArray, radius: float
+) -> NDArray[np.int64]:
     """Number of red pixels in the panorama of each pose (x, y, heading), (B,)."""
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
     pose, _, low, high = red_intervals(camera, poses, np.asarray(target, dtype=float), radius)
@@ -196,7 +198,9 @@ def red_pixel_counts(camera: PanoramicCamera, poses: FloatArray, target: FloatAr
     return np.bincount(pose, weights=rows, minlength=poses.shape[0]).astype(np.int64)
 
 
-def render_panorama(camera: PanoramicCamera, pose: FloatArray, target: FloatArray, radius: float) -> NDArray[np.bool_]:
+def render_panorama(
+    camera: PanoramicCamera, pose: FloatArray, target: FloatArray, radius: float
+) -> NDArray[np.bool_]:
     """The panoramic image (height, width) of one pose: True where a pixel is red."""
     poses = np.atleast_2d(np.asarray(pose, dtype=float))
     _, column, low, high = red_intervals(camera, poses, np.asarray(target, dtype=float), radius)
@@ -237,7 +241,9 @@ def start_poses(trials: int, distance: tuple[float, float], rng: np.random.Gener
     return np.column_stack([d * np.cos(bearing), d * np.sin(bearing), heading])
 
 
-def move(robot: MobileRobot, body_map: FloatArray, poses: FloatArray, command: FloatArray, dt: float) -> FloatArray:
+def move(
+    robot: MobileRobot, body_map: FloatArray, poses: FloatArray, command: FloatArray, dt: float
+) -> FloatArray:
     """Poses after ``dt`` s of the wheel command (B, 2), integrated at the mid-step heading.
 
     ``body_map`` is ``robot.body_velocity_map()`` (computed once by the caller).
@@ -296,7 +302,12 @@ def reach_hemisphere(
 
 
 def summarise(
-    robot: MobileRobot, path: FloatArray, counts: NDArray[np.int64], done_at: NDArray[np.int64], dt: float, contact: float
+    robot: MobileRobot,
+    path: FloatArray,
+    counts: NDArray[np.int64],
+    done_at: NDArray[np.int64],
+    dt: float,
+    contact: float,
 ) -> MobileReachResult:
     """The result of the trials from their poses and the step each reached the target (-1: never)."""
     success = done_at >= 0
