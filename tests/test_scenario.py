@@ -28,7 +28,7 @@ THESIS_VERBS = ("reach", "return", "handshake", "bicep_curl")
 
 def _has_projection() -> bool:
     try:
-        module = importlib.import_module("kinesynth.solvers.trajectory")
+        module = importlib.import_module("kinesynth.solvers.trajectory_projection")
     except ImportError:
         return False
     return hasattr(module, "project_trajectory")
@@ -405,9 +405,9 @@ def test_project_step_plumbing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
         calls.append((traj.joint_names, margin))
         return Result(Trajectory(traj.times, traj.positions * 0.5, traj.joint_names))
 
-    module = types.ModuleType("kinesynth.solvers.trajectory")
+    module = types.ModuleType("kinesynth.solvers.trajectory_projection")
     module.project_trajectory = project_trajectory
-    monkeypatch.setitem(sys.modules, "kinesynth.solvers.trajectory", module)
+    monkeypatch.setitem(sys.modules, "kinesynth.solvers.trajectory_projection", module)
     result = run_once(write(tmp_path, "p.yaml", PROJECT))
     names, margin = calls[0]
     assert margin == pytest.approx(0.02) and len(names) == 6
@@ -418,7 +418,7 @@ def test_project_step_plumbing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
 
 
 @pytest.mark.skipif(
-    not _has_projection(), reason="kinesynth.solvers.trajectory.project_trajectory is not there yet"
+    not _has_projection(), reason="kinesynth.solvers.trajectory_projection.project_trajectory is not there yet"
 )
 def test_project_step(tmp_path: Path) -> None:
     result = run_once(write(tmp_path, "p.yaml", PROJECT))

@@ -7,7 +7,7 @@ import pytest
 import scipy.sparse as sp
 
 import kinesynth as ks
-from kinesynth.solvers import trajectory
+from kinesynth.solvers import trajectory_projection as trajectory
 from kinesynth.solvers.linearisation import DISTANCE_TOLERANCE
 
 MARGIN = 0.01
@@ -159,7 +159,7 @@ def test_negative_smoothness_is_rejected() -> None:
 
 
 def test_sweep_bound_screening_finds_exactly_the_violating_samples() -> None:
-    from kinesynth.solvers import trajectory as projection
+    from kinesynth.solvers import trajectory_projection as projection
 
     robot = ks.load_robot("talos")
     traj = sweep(robot, *CASES[1][1:], samples=120)
@@ -184,7 +184,7 @@ def test_pair_sweep_bounds_the_change_of_every_distance() -> None:
 
 
 def test_segments_cover_the_samples_near_violations() -> None:
-    from kinesynth.solvers.trajectory import segments
+    from kinesynth.solvers.trajectory_projection import segments
 
     flags = np.zeros(31, dtype=bool)
     flags[[3, 20]] = True

@@ -34,7 +34,7 @@ def _has(module: str) -> bool:
         return False
 
 
-HAS_TRAJECTORY_PROJECTION = _has("kinesynth.solvers.trajectory")
+HAS_TRAJECTORY_PROJECTION = _has("kinesynth.solvers.trajectory_projection")
 HAS_POSTURE_PROJECTION = _has("kinesynth.solvers.posture")
 
 
@@ -389,7 +389,7 @@ def test_load_rejects_other_files(tmp_path) -> None:
 
 # ----------------------------------------------------------------------------------------- projection
 def test_project_without_a_projection_says_so(teacher: Demonstrator, reach, monkeypatch) -> None:
-    """As when neither kinesynth.solvers.trajectory nor kinesynth.solvers.posture is installed."""
+    """As when neither kinesynth.solvers.trajectory_projection nor kinesynth.solvers.posture is installed."""
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)
     monkeypatch.setattr(verbs_module, "_optional_attr", lambda module, name: None)
@@ -409,7 +409,7 @@ def check_feasible(robot, raw: Trajectory, motion: Trajectory) -> None:
     assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
 
 
-@pytest.mark.skipif(not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory not available yet")
+@pytest.mark.skipif(not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory_projection not available yet")
 def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)

@@ -49,9 +49,9 @@ def default_posture(robot: Robot) -> str:
 
 
 def project_available() -> bool:
-    """Whether ``kinesynth.solvers.trajectory.project_trajectory`` can be imported."""
+    """Whether ``kinesynth.solvers.trajectory_projection.project_trajectory`` can be imported."""
     try:
-        module = importlib.import_module("kinesynth.solvers.trajectory")
+        module = importlib.import_module("kinesynth.solvers.trajectory_projection")
     except ImportError:
         return False
     return hasattr(module, "project_trajectory")
@@ -341,7 +341,7 @@ def _project(c: _Context, loc: tuple, index: int, spec: ProjectSpec) -> None:
     if not project_available():
         c.add(
             loc,
-            "step 'project' needs kinesynth.solvers.trajectory.project_trajectory, which this installation "
+            "step 'project' needs kinesynth.solvers.trajectory_projection.project_trajectory, which this installation "
             "does not have",
         )
     c.define(loc, spec.name, Product("trajectory", index))

@@ -507,7 +507,7 @@ def _edit_posture(run: _Run, spec: EditPostureSpec) -> dict[str, Any]:
 
 
 def _project(run: _Run, spec: ProjectSpec) -> dict[str, Any]:
-    from kinesynth.solvers.trajectory import project_trajectory  # lazy: an optional solver
+    from kinesynth.solvers.trajectory_projection import project_trajectory  # lazy: an optional solver
 
     source, traj = run.trajectory(spec.input)
     options: dict[str, Any] = {}

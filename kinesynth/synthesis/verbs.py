@@ -865,11 +865,11 @@ class Verb:
     def _project(self, motion: Trajectory) -> Trajectory:
         """Make ``motion`` feasible: ``project_trajectory`` if available, else ``project_posture`` per sample."""
         robot = self._projection_robot()
-        project_trajectory = _optional_attr("kinesynth.solvers.trajectory", "project_trajectory")
+        project_trajectory = _optional_attr("kinesynth.solvers.trajectory_projection", "project_trajectory")
         project_posture = _optional_attr("kinesynth.solvers.posture", "project_posture")
         if project_trajectory is None and project_posture is None:
             raise KinesynthError(
-                "projection is unavailable: neither kinesynth.solvers.trajectory.project_trajectory nor "
+                "projection is unavailable: neither kinesynth.solvers.trajectory_projection.project_trajectory nor "
                 "kinesynth.solvers.posture.project_posture exists in this installation; call "
                 "generate(..., project=False) for the unprojected motion"
             )
