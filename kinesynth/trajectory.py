@@ -13,14 +13,12 @@ The validation helpers below (``validate_times``, ``validate_joint_names``, ``va
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
 import math
 import numbers
 import os
-import uuid
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -31,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from kinesynth.errors import InvalidInputError, TrajectoryFileError
+from kinesynth.io import atomic_write
 
 __all__ = ["INTERPOLATION_KINDS", "Trajectory", "uniform_times"]
 
@@ -362,7 +361,7 @@ class Trajectory:
     def save(self, path: PathLike, format: str | None = None) -> None:
         """Write to ``path`` atomically; ``format`` defaults to the suffix (.csv, .json, .npz)."""
         writer = _WRITERS[_resolve_format(path, format, _WRITERS)]
-        _atomic_write(Path(path), lambda fh: writer(self, fh))
+        atomic_write(Path(path), lambda fh: writer(self, fh))
 
     @classmethod
     def load(cls, path: PathLike, format: str | None = None) -> Trajectory:
@@ -684,25 +683,3 @@ def _resolve_format(path: PathLike, format: str | None, table: dict[str, object]
     if isinstance(format, str) and format.lower() in table:
         return format.lower()
     raise InvalidInputError(f"unsupported trajectory format {format!r}; valid formats: {valid}")
-
-
-def _atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Run ``write`` on a temporary file next to ``path``, then ``os.replace`` it onto ``path``."""
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
-    try:
-        fd = os.open(tmp, flags, 0o666)
-    except OSError as err:
-        raise _file_error(path, f"cannot create a temporary file in {path.parent}: {err.strerror}") from err
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException as err:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError):
-            raise _file_error(path, f"write failed: {err.strerror or err}") from err
-        raise

@@ -30,8 +30,9 @@ import numpy as np
 import pinocchio as pin
 
 from kinesynth.errors import KinesynthError
+from kinesynth.io import atomic_write
 from kinesynth.robots import Robot
-from kinesynth.trajectory import Trajectory, _atomic_write
+from kinesynth.trajectory import Trajectory
 
 __all__ = ["BACKGROUND", "animation_page", "write_animation"]
 
@@ -244,4 +245,4 @@ def _html(commands: list[bytes], title: str, caption: str) -> str:
 def write_animation(path: Path, page: str) -> None:
     """Write ``page`` to ``path`` atomically."""
     data = page.encode("utf-8")
-    _atomic_write(path, lambda fh: fh.write(data))
+    atomic_write(path, lambda fh: fh.write(data))

@@ -259,7 +259,7 @@ def run_command(
 def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
     import json
 
-    from kinesynth.trajectory import _atomic_write
+    from kinesynth.io import atomic_write
 
     rows = [
         {
@@ -273,7 +273,7 @@ def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
     data = (
         json.dumps({"scenario": outcomes[0].scenario, "runs": rows}, indent=2, default=str) + "\n"
     ).encode()
-    _atomic_write(folder / "metrics.json", lambda fh: fh.write(data))
+    atomic_write(folder / "metrics.json", lambda fh: fh.write(data))
 
 
 def _ratio(metrics: dict, kind: str) -> str:

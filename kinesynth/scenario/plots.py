@@ -23,7 +23,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from kinesynth.trajectory import Trajectory, _atomic_write
+from kinesynth.io import atomic_write
+from kinesynth.trajectory import Trajectory
 
 __all__ = ["MAX_PANELS", "centroid_figure", "joints_figure", "moving_joints", "save_png"]
 
@@ -150,4 +151,4 @@ def save_png(figure: Figure, path: Path) -> None:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110)
     data = buffer.getvalue()
-    _atomic_write(path, lambda fh: fh.write(data))
+    atomic_write(path, lambda fh: fh.write(data))

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from kinesynth.errors import KinesynthError
+from kinesynth.io import atomic_write
 from kinesynth.robots import Robot, load_robot
 from kinesynth.scenario.checks import TRAJECTORY_FOLDER, default_posture
 from kinesynth.scenario.schema import (
@@ -57,7 +58,7 @@ from kinesynth.scenario.schema import (
     check_output,
 )
 from kinesynth.synthesis.keyframes import KeyframeMotion
-from kinesynth.trajectory import Trajectory, _atomic_write
+from kinesynth.trajectory import Trajectory
 
 __all__ = ["ExampleSet", "RunResult", "ScenarioRunError", "commit", "run_variant", "temporary_folder"]
 
@@ -755,10 +756,10 @@ def run_variant(
             traj = run.trajectories[name]
             run.write(f"{TRAJECTORY_FOLDER}/{name}.csv", traj.save)
         text = scenario.path.read_bytes()
-        run.write("scenario.yaml", lambda path: _atomic_write(path, lambda fh: fh.write(text)))
+        run.write("scenario.yaml", lambda path: atomic_write(path, lambda fh: fh.write(text)))
         metrics = _metrics(run, golden, time.perf_counter() - started)
         data = (json.dumps(metrics, indent=2, allow_nan=False, default=_json_default) + "\n").encode("utf-8")
-        run.write("metrics.json", lambda path: _atomic_write(path, lambda fh: fh.write(data)))
+        run.write("metrics.json", lambda path: atomic_write(path, lambda fh: fh.write(data)))
     return RunResult(
         scenario=scenario.name,
         variant=variant,

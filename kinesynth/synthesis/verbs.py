@@ -69,6 +69,7 @@ from scipy.optimize import nnls
 from scipy.spatial import ConvexHull, QhullError
 
 from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
+from kinesynth.io import atomic_write
 from kinesynth.robots import Robot, list_robots, load_robot
 from kinesynth.synthesis.segmentation import (
     ChainKinematics,
@@ -78,7 +79,7 @@ from kinesynth.synthesis.segmentation import (
     segment,
     select_examples,
 )
-from kinesynth.trajectory import FloatArray, PathLike, Trajectory, _atomic_write, check_rate, uniform_times
+from kinesynth.trajectory import FloatArray, PathLike, Trajectory, check_rate, uniform_times
 
 __all__ = ["KERNELS", "MODES", "FitReport", "Verb", "VerbFileError"]
 
@@ -934,7 +935,7 @@ class Verb:
             "aligned": self.aligned_examples,
             "adverbs": self.adverbs,
         }
-        _atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
+        atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def load(cls, path: PathLike, robot: Robot | None = None) -> Verb:
