@@ -11,7 +11,7 @@ from kinesynth.errors import (
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
-from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_trajectory
+from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
@@ -35,6 +35,7 @@ __all__ = [
     "apply_edit",
     "list_robots",
     "load_robot",
+    "project_motion",
     "project_posture",
     "project_postures",
     "project_trajectory",

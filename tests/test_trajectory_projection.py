@@ -203,3 +203,36 @@ def test_short_trajectory_into_the_torso() -> None:
     result = ks.project_trajectory(robot, traj, margin=0.02)
     required = robot.pair_margins(0.02) - DISTANCE_TOLERANCE
     assert np.all(exact_distances(robot, result.trajectory) >= required)
+
+
+def test_project_motion_holds_the_joints_the_motion_does_not_name() -> None:
+    """A motion of talos's left arm only: the torso (which project_trajectory would move) stays at the
+    held posture exactly, and the arm alone clears the body at the held posture."""
+    name, start, changes = CASES[1]
+    robot = ks.load_robot(name)
+    traj = sweep(robot, start, changes, samples=60)
+    arm = [j for j in robot.joint_names if j.startswith("arm_left")]
+    held = robot.posture(start)
+    result = trajectory.project_motion(robot, traj.select(arm), hold=start, margin=MARGIN)
+    assert isinstance(result, trajectory.TrajectoryResult) and result.success
+    assert result.trajectory.joint_names == arm
+    full = np.tile(held, (result.trajectory.n_samples, 1))
+    full[:, [robot.joint_index(j) for j in arm]] = result.trajectory.positions
+    after = np.array([robot.collision_distances(q).distance for q in full])
+    assert np.all(after >= robot.pair_margins(MARGIN) - DISTANCE_TOLERANCE), after.min()
+    assert np.abs(result.trajectory.positions - traj.select(arm).positions).max() > 1e-2
+    free = ks.project_trajectory(robot, traj, margin=MARGIN).trajectory
+    torso = [robot.joint_index(j) for j in ("torso_1_joint", "torso_2_joint")]
+    assert np.abs(free.positions[:, torso] - held[torso]).max() > 1e-4  # unheld, the torso would move
+
+
+def test_project_motion_checks_its_hold_posture() -> None:
+    robot = ks.load_robot("isac_arm")
+    motion = ks.Trajectory([0.0, 1.0], [robot.posture("rest")[:2]] * 2, robot.joint_names[:2])
+    with pytest.raises(ks.InvalidInputError, match="hold"):
+        trajectory.project_motion(robot, motion, hold=np.full(robot.nq, np.nan))
+    outside = robot.upper + 1.0
+    with pytest.raises(ks.InvalidInputError, match="outside its limits"):
+        trajectory.project_motion(robot, motion, hold=outside)
+    with pytest.raises(ks.InvalidInputError, match="no posture"):
+        trajectory.project_motion(robot, motion, hold="no_such_posture")

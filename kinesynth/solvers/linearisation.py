@@ -104,6 +104,8 @@ class Request:
     free_base: bool
     backend: str
     max_iterations: int
+    #: Actuated joints held at their start values (True where held): their step is zero.
+    held: np.ndarray | None = None
     #: Whether steps from infeasible iterates try the linearised QP before its elastic relaxation. Cleared
     #: the first time that QP is infeasible: its conflict (limits, frames, pairs that cannot all move
     #: apart) tends to last the whole restoration, and proving infeasibility costs OSQP iterations.
@@ -171,6 +173,7 @@ def make_request(
     backend: str,
     max_iterations: int,
     balance_margin: float,
+    held: np.ndarray | None = None,
 ) -> tuple[Request, np.ndarray]:
     """Check every argument and return the request and the starting configuration."""
     q_desired = robot.check_posture(q_desired, "q_desired")
@@ -209,6 +212,7 @@ def make_request(
         free_base,
         backend,
         int(max_iterations),
+        None if held is None or not np.any(held) else np.asarray(held, dtype=bool),
     )
     return request, start_configuration
 
@@ -395,6 +399,8 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
     # A joint already at a limit may stay there (the inset only keeps the solver off the limit).
     low = np.maximum(np.minimum(robot.lower + LIMIT_INSET - q, np.maximum(robot.lower - q, 0.0)), -radius)
     up = np.minimum(np.maximum(robot.upper - LIMIT_INSET - q, np.minimum(robot.upper - q, 0.0)), radius)
+    if request.held is not None:  # held joints do not move
+        low[request.held], up[request.held] = 0.0, 0.0
     lows[: robot.nq], ups[: robot.nq] = low, np.maximum(up, low)
     A[starts[1] : starts[1] + len(c_rows)], lows[starts[1] : starts[1] + len(c_rows)] = c_rows, c_lower
     A[starts[2] : starts[3]], lows[starts[2] : starts[3]], ups[starts[2] : starts[3]] = (

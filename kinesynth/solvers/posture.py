@@ -36,6 +36,7 @@ from kinesynth.solvers.linearisation import (
     violation,
 )
 from kinesynth.solvers.qp import SOLVED, QPSolution
+from kinesynth.validation import check_names
 
 #: The trust region is not shrunk below this (rad): the iteration ends there.
 MIN_STEP = 1e-3
@@ -89,6 +90,8 @@ def step(request: Request, configuration: np.ndarray, x: np.ndarray) -> np.ndarr
     robot = request.robot
     velocity = np.zeros(robot.model.nv)
     velocity[variable_columns(request)] = x
+    if request.held is not None:  # exactly zero, whatever the solver's tolerance
+        velocity[robot.v_index[request.held]] = 0.0
     new = pin.integrate(robot.model, configuration, velocity)
     new[robot.q_index] = np.clip(new[robot.q_index], robot.lower, robot.upper)
     return new
@@ -251,6 +254,7 @@ def project_posture(
     backend: str = "osqp",
     max_iterations: int = 50,
     balance_margin: float = 0.01,
+    held_joints: Sequence[str] = (),
 ) -> PostureResult:
     """Closest feasible posture to ``q_desired`` (limits, collisions ≥ ``margin`` m, fixed frames, balance).
 
@@ -258,7 +262,9 @@ def project_posture(
     robot's soles); ``start`` defaults to ``q_desired`` clipped to the limits. ``balance`` keeps the centre
     of mass over the fixed frames' support polygon shrunk by ``balance_margin``. Raises ``InfeasibleError``
     (naming the conflicting constraints) when no feasible posture can be reached from the start.
+    ``held_joints``: joint names that keep their ``start`` value (the other joints are projected).
     """
+    held = held_mask(robot, held_joints)
     request, start_configuration = make_request(
         robot,
         q_desired,
@@ -271,6 +277,7 @@ def project_posture(
         backend,
         max_iterations,
         balance_margin,
+        held,
     )
     try:
         return sqp(request, start_configuration)
@@ -278,8 +285,19 @@ def project_posture(
         if start is not None or request.frame_ids:
             raise
     # The clipped request is in a collision the local SQP cannot undo: approach the request from the
-    # robot's own reference posture instead, which is feasible for the capped pair margins.
-    return sqp(request, robot.to_configuration(robot.posture(robot.clearest_posture), base_pose))
+    # robot's own reference posture instead, which is feasible for the capped pair margins (held joints
+    # keep their values).
+    fallback = robot.posture(robot.clearest_posture)
+    fallback[held] = actuated(request, start_configuration)[held]
+    return sqp(request, robot.to_configuration(fallback, base_pose))
+
+
+def held_mask(robot: Robot, held_joints: Sequence[str]) -> np.ndarray:
+    """True at the actuated joints named in ``held_joints``."""
+    names = check_names(held_joints, "held_joints", valid=robot.joint_names)
+    mask = np.zeros(robot.nq, dtype=bool)
+    mask[[robot.joint_index(name) for name in names]] = True
+    return mask
 
 
 def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object) -> PostureResult:

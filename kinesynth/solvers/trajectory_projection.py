@@ -14,7 +14,7 @@ of samples. The base of a floating-base robot is held at ``base_pose``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import osqp
@@ -25,6 +25,7 @@ from kinesynth.robots.model import Robot
 from kinesynth.solvers import linearisation, posture
 from kinesynth.solvers.qp import OSQP_SETTINGS
 from kinesynth.trajectory import Trajectory
+from kinesynth.validation import check_posture, check_vector
 
 #: Price (linear, quadratic) of one metre of collision-row violation in the elastic QP.
 SLACK_PRICE = (1e2, 1e4)
@@ -66,6 +67,10 @@ class Problem:
     smoothness: float
     step_bound: np.ndarray
     request: linearisation.Request
+    #: The input positions over the robot's joints, before clipping to the limits.
+    original: np.ndarray
+    #: Joints that keep their input positions (True where held); the QP moves only the others.
+    held: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -94,6 +99,7 @@ def make_problem(
     smoothness: float,
     weights: np.ndarray | None,
     base_pose: np.ndarray | None,
+    held: np.ndarray | None = None,
 ) -> Problem:
     if traj.n_samples < 2:
         raise InvalidInputError("project_trajectory needs a trajectory of at least 2 samples")
@@ -114,6 +120,8 @@ def make_problem(
         float(smoothness),
         np.maximum(allowed, steps),
         request,
+        positions,
+        np.zeros(robot.nq, dtype=bool) if held is None else held,
     )
 
 
@@ -270,7 +278,7 @@ def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, ex
     used[np.unique(C.indices % problem.shape[1])] = True
     window = slice(extended.start, extended.stop)
     used |= np.any(positions[window] != problem.reference[window], axis=0)
-    return np.flatnonzero(used)
+    return np.flatnonzero(used & ~problem.held)
 
 
 def build_qp(
@@ -410,7 +418,11 @@ def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
     """Fallback: project each sample starting from the previous projected one (a continuation, so the
     path stays continuous and never tunnels through the body)."""
     robot, request = problem.robot, problem.request
-    options = {"margin": request.margin, "weights": request.weights}
+    options = {
+        "margin": request.margin,
+        "weights": request.weights,
+        "held_joints": [robot.joint_names[j] for j in np.flatnonzero(problem.held)],
+    }
     base = linearisation.base_of(request, request.target)
     if base is not None:
         options["base_pose"] = base
@@ -441,7 +453,67 @@ def project_trajectory(
     against the true limits, the velocity bounds and coal's distances; ``InfeasibleError`` (naming the
     samples and constraints still violated) when neither reaches that.
     """
-    problem = make_problem(robot, traj, margin, smoothness, weights, base_pose)
+    return solve_problem(make_problem(robot, traj, margin, smoothness, weights, base_pose), max_iterations)
+
+
+def project_motion(
+    robot: Robot,
+    motion: Trajectory,
+    *,
+    hold: np.ndarray | str | None = None,
+    margin: float = 0.01,
+    smoothness: float = 10.0,
+    weights: np.ndarray | None = None,
+    base_pose: np.ndarray | None = None,
+    max_iterations: int = 30,
+) -> TrajectoryResult:
+    """Project ``motion``, which may name only some of the robot's joints, with every other joint held.
+
+    The joints ``motion`` does not name stay at their value in ``hold`` (a posture over all of the
+    robot's joints, or the name of one of its postures; default ``"neutral"``) for the whole motion:
+    they are constants of the projection, not variables, so the returned motion is feasible with them
+    exactly there. ``weights`` (optional) has one entry per joint of ``motion``. Otherwise as
+    :func:`project_trajectory`; the result's trajectory names ``motion``'s joints in its order.
+    """
+    if not isinstance(motion, Trajectory):
+        raise InvalidInputError(f"motion must be a kinesynth Trajectory, got {type(motion).__name__}")
+    for name in motion.joint_names:
+        robot.joint_index(name)  # raises naming an unknown joint
+    held_posture = held_values(robot, hold)
+    columns = np.array([robot.joint_index(name) for name in motion.joint_names], dtype=int)
+    positions = np.tile(held_posture, (motion.n_samples, 1))
+    positions[:, columns] = motion.positions
+    held = np.ones(robot.nq, dtype=bool)
+    held[columns] = False
+    full_weights = None
+    if weights is not None:
+        full_weights = np.ones(robot.nq)
+        full_weights[columns] = check_vector(weights, "weights", len(columns), motion.joint_names)
+    full = Trajectory(motion.times, positions, robot.joint_names)
+    problem = make_problem(robot, full, margin, smoothness, full_weights, base_pose, held)
+    result = solve_problem(problem, max_iterations)
+    return replace(result, trajectory=result.trajectory.select(motion.joint_names))
+
+
+def held_values(robot: Robot, hold: np.ndarray | str | None) -> np.ndarray:
+    """The posture ``project_motion`` holds the unnamed joints at: within the limits, finite."""
+    posture_value = (
+        robot.posture("neutral" if hold is None else hold) if isinstance(hold, str | None) else hold
+    )
+    values = check_posture(posture_value, robot.joint_names, "hold", robot.name)
+    outside = np.flatnonzero((values < robot.lower) | (values > robot.upper))
+    if len(outside):
+        j = outside[0]
+        raise InvalidInputError(
+            f"hold puts joint {robot.joint_names[j]!r} at {values[j]!r}, outside its limits "
+            f"[{robot.lower[j]!r}, {robot.upper[j]!r}]; a held joint must be within its limits"
+        )
+    return values
+
+
+def solve_problem(problem: Problem, max_iterations: int) -> TrajectoryResult:
+    """The SQP over all samples, the sample-by-sample fallback, and the verified result."""
+    robot = problem.robot
     positions, evaluations, violations, active, iteration = sqp(problem, max_iterations)
     if violations:
         positions, evaluations, violations = sample_by_sample(problem)
@@ -452,9 +524,8 @@ def project_trajectory(
             f"{', '.join(violations[:6])}{' ...' if len(violations) > 6 else ''}",
             tuple(violations),
         )
-    output = Trajectory(traj.times, positions, robot.joint_names)
-    original = traj.positions[:, joint_columns(robot, traj)]
-    changed = int((np.abs(positions - original).max(axis=1) > STILL).sum())
+    output = Trajectory(problem.times, positions, robot.joint_names)
+    changed = int((np.abs(positions - problem.original).max(axis=1) > STILL).sum())
     return TrajectoryResult(
         trajectory=output,
         status=STATUS_SOLVED,
