@@ -23,6 +23,8 @@ from kinesynth.errors import InfeasibleError, InvalidInputError, KinesynthWarnin
 from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
+from kinesynth.solvers.timing import api as timing_api
+from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
 
 RTOL = timing.VERIFY_RTOL
 RATE = 100.0
@@ -189,11 +191,11 @@ def test_const_accel_law_matches_toppra_parametrizer(isac: ks.Robot) -> None:
     grid = make_grid(path, 200)
     rng = np.random.default_rng(0)
     sd = np.concatenate([[0.0], rng.uniform(0.2, 1.0, grid.size - 2), [0.0]])
-    law = timing._ConstAccelLaw(grid, sd, path.knots)
+    law = ConstAccelLaw(grid, sd, path.knots)
     ref = toppra.parametrizer.ParametrizeConstAccel(path, grid, sd)
     assert law.duration == pytest.approx(ref.duration, rel=1e-12)
     t = np.linspace(0, law.duration, 997)
-    q, qd, qdd, _ = timing._Motion(path, law).evaluate(t)
+    q, qd, qdd, _ = Motion(path, law).evaluate(t)
     np.testing.assert_allclose(q, ref(t), atol=1e-9)
     np.testing.assert_allclose(qd, ref(t, 1), atol=1e-8)
     np.testing.assert_allclose(qdd[1:-1], ref(t[1:-1], 2), atol=1e-6)
@@ -304,7 +306,7 @@ def test_verification_refuses_a_trajectory_over_the_limits(
 ) -> None:
     # Without the uniform slowdown that removes TOPP-RA's excess between grid points, a coarse grid
     # gives a trajectory over the limits: verification must refuse it.
-    monkeypatch.setattr(timing, "_kinematic_stretch", lambda problem, measured: 1.0)
+    monkeypatch.setattr(timing_api, "kinematic_stretch", lambda problem, measured: 1.0)
     with pytest.raises(InfeasibleError, match="fails verification"):
         ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
 

@@ -1,0 +1,246 @@
+"""The public functions: ``time_parameterize`` and ``time_parameterize_detailed`` (the method is in
+:mod:`kinesynth.solvers.timing`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kinesynth.errors import InfeasibleError, InvalidInputError
+from kinesynth.robots.model import Robot
+from kinesynth.solvers.jerk import acceleration_spread, box_smooth, box_window, finite_difference_jerk
+from kinesynth.solvers.timing.constraints import solve_toppra
+from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
+from kinesynth.solvers.timing.path import make_grid
+from kinesynth.solvers.timing.problem import build_problem, jerk_limits, warn
+from kinesynth.solvers.timing.verification import (
+    LimitCheck,
+    kinematic_stretch,
+    measure,
+    measure_law,
+    torque_stretch,
+    verify,
+)
+from kinesynth.trajectory import MAX_SAMPLES, Trajectory
+
+FloatArray = NDArray[np.float64]
+
+FALLBACKS = (None, "scale")
+#: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this.
+REPAIR_WARNING = 0.01
+_SMOOTHING_ROUNDS = 6
+_REPAIR_ROUNDS = 6
+
+
+@dataclass(frozen=True)
+class TimingResult:
+    """What ``time_parameterize_detailed`` did.
+
+    ``method``: ``"toppra"`` (time-optimal), ``"keep_timing"`` or ``"scale"`` (the uniform-slowdown
+    fallback). ``velocity``/``acceleration``/``torque``: the worst verified ratios (``torque`` is None
+    unless torque limits were on). ``jerk_before``/``jerk_after``: the largest |jerk| (finite differences
+    of the output samples, any joint) before and after smoothing (``jerk_after`` is None without
+    ``max_jerk``). ``stretch``: the uniform slowdown applied after the solve (removal of between-grid
+    excess, torque re-verification after smoothing, rounding to whole periods). ``toppra_duration``: the
+    duration TOPP-RA computed (None for the fallback). ``fallback_reason``: the error the fallback replaced.
+    """
+
+    trajectory: Trajectory
+    method: str
+    duration: float
+    grid_size: int
+    velocity: LimitCheck
+    acceleration: LimitCheck
+    torque: LimitCheck | None
+    jerk_before: float
+    jerk_after: float | None
+    smoothing_window: float | None
+    smoothing_deviation: float | None
+    stretch: float
+    toppra_duration: float | None
+    fallback_reason: str | None
+
+    @property
+    def worst_ratio(self) -> float:
+        """The largest verified ratio of any limit (<= 1 + VERIFY_RTOL)."""
+        checks = [self.velocity, self.acceleration] + ([self.torque] if self.torque else [])
+        return max(check.ratio for check in checks)
+
+
+def _round_to_period(law: Any, factor: float, period: float) -> Any:
+    """``law`` stretched by at least ``factor`` so that its duration is a whole number of periods."""
+    steps = max(1, math.ceil(law.duration * factor / period - 1e-9))
+    if steps > MAX_SAMPLES:
+        raise InvalidInputError(
+            f"the timed motion lasts {law.duration * factor:.6g} s: more than {MAX_SAMPLES} samples at the "
+            "requested rate; use a lower rate_hz"
+        )
+    return Stretched(law, steps * period / law.duration)
+
+
+def time_parameterize_detailed(
+    robot: Robot,
+    motion: object,
+    *,
+    velocity_scale: float = 1.0,
+    acceleration_scale: float = 1.0,
+    torque: bool = False,
+    effort_scale: float = 1.0,
+    rate_hz: float = 100.0,
+    mode: str = "time_optimal",
+    fallback: str | None = None,
+    grid_points: int | None = None,
+    max_jerk: float | ArrayLike | None = None,
+) -> TimingResult:
+    """Time ``motion`` along its path within the robot's limits; see the module docstring for the method.
+
+    ``motion``: a Trajectory (its samples are the waypoints; its joints may be a subset of the robot's,
+    in any order), a KeyframeMotion (its keyframes are the waypoints; its interpolation kind is not used:
+    sample it first to follow its interpolated path) or an array (K, robot.nq). The output has the
+    input's joints, starts at the input's start time (0 for an array), at rest, and is sampled every
+    1 / ``rate_hz`` s up to its end, also at rest. ``torque``: also limit joint torques (RNEA,
+    fixed-base robots only). ``mode``: ``"time_optimal"`` or ``"keep_timing"``. ``fallback``: None (raise
+    ``InfeasibleError`` when TOPP-RA fails) or ``"scale"``. ``grid_points``: TOPP-RA grid size (None:
+    automatic). ``max_jerk``: bound (rad/s³; scalar or per joint) for the smoothing pass (None: no pass).
+    """
+    problem, start = build_problem(
+        robot, motion, velocity_scale, acceleration_scale, torque, effort_scale, rate_hz, mode
+    )
+    jerk_limit = jerk_limits(max_jerk, len(problem.names))
+    if fallback not in FALLBACKS:
+        raise InvalidInputError(f"fallback must be None or 'scale', got {fallback!r}")
+    grid = make_grid(problem.path, grid_points)  # type: ignore[arg-type]
+    period = problem.period
+
+    reason = None
+    toppra_duration: float | None = None
+    try:
+        law: Any = solve_toppra(problem, grid)
+        method = "keep_timing" if problem.demo is not None else "toppra"
+        toppra_duration = law.duration
+        minimum = 1.0
+    except InfeasibleError as err:
+        if fallback is None:
+            raise
+        reason = str(err)
+        warn(f"TOPP-RA failed, slowing down uniformly instead (fallback='scale'): {err}")
+        method = "scale"
+        law = problem.demo if problem.demo is not None else BlendLaw(problem.path.length, problem.path.knots)
+        minimum = 1.0 if problem.demo is not None else 0.0
+
+    # Remove any excess between grid points by a uniform slowdown, rounded to whole periods; the output
+    # samples move with it, so measure again until nothing exceeds (one or two rounds in practice).
+    needed = 1.0
+    measured = measure_law(problem, law)
+    for round_index in range(_REPAIR_ROUNDS):
+        try:
+            k = torque_stretch(problem, measured, kinematic_stretch(problem, measured))
+        except InfeasibleError as err:
+            if reason is None:
+                raise
+            raise InfeasibleError(
+                f"{reason}; and fallback='scale' cannot help: {err}", err.conflicts
+            ) from err
+        if round_index == 0:
+            k = max(k, minimum)
+        elif k <= 1.0 + 1e-9:
+            break
+        needed *= max(k, 1.0)
+        law = _round_to_period(law, k, period)
+        measured = measure_law(problem, law)
+    if method != "scale" and needed > 1.0 + REPAIR_WARNING:
+        warn(
+            f"TOPP-RA's timing exceeds the limits between grid points; slowed down uniformly by {needed:.4g} "
+            "(more grid_points would avoid this)"
+        )
+    velocity, acceleration, torque_check = verify(problem, measured, start)
+    steps = round(law.duration / period)
+    sample_times = np.arange(steps + 1) * period
+    # The output samples are among the check points: take their positions from there.
+    at = np.minimum(np.searchsorted(measured.times, sample_times), measured.times.size - 1)
+    positions = measured.q[at]
+    positions[0], positions[-1] = problem.path.points[0], problem.path.points[-1]
+    jerk_before = float(np.max(np.abs(finite_difference_jerk(period, positions))))
+
+    jerk_after = window = deviation = None
+    if jerk_limit is not None:
+        m = measured
+        for round_index in range(_SMOOTHING_ROUNDS):
+            if round_index:
+                m = measure_law(problem, law)
+            periods = box_window(acceleration_spread(m.qdd), jerk_limit, period)
+            smooth = box_smooth(Motion(problem.path, law), period, periods)
+            steps = smooth.positions.shape[0] - 1
+            sample_times = np.arange(steps + 1) * period
+            centre, _, _ = law.evaluate(np.clip(sample_times - 0.5 * smooth.window, 0.0, law.duration))
+            sm = measure(
+                problem, sample_times, smooth.positions, smooth.velocities, smooth.accelerations, centre
+            )
+            # velocity and acceleration cannot grow by averaging; torques can
+            k = torque_stretch(problem, sm, 1.0)
+            if k <= 1.0 + 1e-9:
+                break
+            law = _round_to_period(law, k, period)
+        else:
+            raise InfeasibleError(
+                f"the jerk smoothing pass could not keep the torques within limits in {_SMOOTHING_ROUNDS} rounds",
+                conflicts=("torque",),
+            )
+        velocity, acceleration, torque_check = verify(problem, sm, start)
+        positions = smooth.positions
+        window, deviation = smooth.window, smooth.deviation
+        jerk_after = float(np.max(np.abs(finite_difference_jerk(period, positions))))
+
+    trajectory = Trajectory(start + sample_times, positions, problem.names)
+    stretch = law.factor if isinstance(law, Stretched) else 1.0
+    return TimingResult(
+        trajectory=trajectory,
+        method=method,
+        duration=trajectory.duration,
+        grid_size=int(grid.size),
+        velocity=velocity,
+        acceleration=acceleration,
+        torque=torque_check,
+        jerk_before=jerk_before,
+        jerk_after=jerk_after,
+        smoothing_window=window,
+        smoothing_deviation=deviation,
+        stretch=float(stretch),
+        toppra_duration=toppra_duration,
+        fallback_reason=reason,
+    )
+
+
+def time_parameterize(
+    robot: Robot,
+    motion: object,
+    *,
+    velocity_scale: float = 1.0,
+    acceleration_scale: float = 1.0,
+    torque: bool = False,
+    effort_scale: float = 1.0,
+    rate_hz: float = 100.0,
+    mode: str = "time_optimal",
+    fallback: str | None = None,
+    grid_points: int | None = None,
+    max_jerk: float | ArrayLike | None = None,
+) -> Trajectory:
+    """The timed trajectory of :func:`time_parameterize_detailed` (same arguments)."""
+    return time_parameterize_detailed(
+        robot,
+        motion,
+        velocity_scale=velocity_scale,
+        acceleration_scale=acceleration_scale,
+        torque=torque,
+        effort_scale=effort_scale,
+        rate_hz=rate_hz,
+        mode=mode,
+        fallback=fallback,
+        grid_points=grid_points,
+        max_jerk=max_jerk,
+    ).trajectory

@@ -1,0 +1,122 @@
+"""The geometric path of the timing: PCHIP through the waypoints over their chord length, and the TOPP-RA grid.
+
+Steps 1 and 2 of the method in :mod:`kinesynth.solvers.timing`.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+import toppra
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import PchipInterpolator
+
+from kinesynth.errors import InvalidInputError
+
+FloatArray = NDArray[np.float64]
+
+#: Automatic grid: interpolation error bound ½·max|p''|·Δs², largest step (path units), minimum size.
+GRID_ERROR = 1e-3
+GRID_STEP = 0.05
+GRID_MIN_POINTS = 100
+GRID_MAX_POINTS = 50_000
+
+
+class JointPath(toppra.interpolator.AbstractGeometricPath):
+    """PCHIP through waypoints (K, n) over their cumulative joint-space chord length s in [0, L].
+
+    A toppra geometric path: ``path(s, order)`` for order 0, 1, 2 (positions, p', p'').
+    """
+
+    def __init__(self, waypoints: ArrayLike) -> None:
+        w = np.asarray(waypoints, dtype=np.float64)
+        steps = np.linalg.norm(np.diff(w, axis=0), axis=1)
+        if w.ndim != 2 or w.shape[0] < 2 or not np.all(steps > 0):
+            raise InvalidInputError("JointPath needs at least 2 waypoints, consecutive ones distinct")
+        self.points = w
+        self.knots = np.concatenate([[0.0], np.cumsum(steps)])
+        self.length = float(self.knots[-1])
+        self._pchip = PchipInterpolator(self.knots, w, axis=0)
+        self._orders = (self._pchip, self._pchip.derivative(1), self._pchip.derivative(2))
+
+    def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
+        return self._orders[order](path_positions)
+
+    @property
+    def dof(self) -> int:
+        return int(self.points.shape[1])
+
+    @property
+    def waypoints(self) -> tuple[np.ndarray, np.ndarray]:
+        """(knots, points): toppra's convention for interpolating paths."""
+        return self.knots, self.points
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, self.length])
+
+    def evaluate(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """p, p', p'' (len(s), n) in one pass (Horner on the PCHIP pieces; right limits at waypoints)."""
+        c = self._pchip.c
+        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)
+        tau = (s - self.knots[i])[:, None]
+        c0, c1, c2, c3 = c[0, i], c[1, i], c[2, i], c[3, i]
+        p = ((c0 * tau + c1) * tau + c2) * tau + c3
+        p1 = (3.0 * c0 * tau + 2.0 * c1) * tau + c2
+        p2 = 6.0 * c0 * tau + 2.0 * c1
+        return p, p1, p2
+
+    def curvature_bound(self) -> FloatArray:
+        """max_j |p''_j| on each waypoint interval (p'' of a cubic piece is linear: its ends)."""
+        c = self._pchip.c  # (4, K-1, n): c0 (s-s_k)^3 + c1 (s-s_k)^2 + ...
+        start = 2.0 * c[1]
+        end = 6.0 * c[0] * np.diff(self.knots)[:, None] + 2.0 * c[1]
+        return np.maximum(np.abs(start), np.abs(end)).max(axis=1)
+
+
+def make_grid(path: JointPath, grid_points: int | None = None) -> FloatArray:
+    """The TOPP-RA grid over [0, L]; every waypoint is a grid point when there are enough points.
+
+    ``grid_points=None``: each waypoint interval split so that ½·max|p''|·Δs² <= GRID_ERROR and
+    Δs <= GRID_STEP, with at least GRID_MIN_POINTS points in all. ``grid_points=N``: exactly N points,
+    the waypoints and the rest spread over the intervals in proportion to their length (uniform in s
+    if N is smaller than the number of waypoints).
+    """
+    lengths = np.diff(path.knots)
+    if grid_points is None:
+        by_error = lengths * np.sqrt(0.5 * path.curvature_bound() / GRID_ERROR)
+        pieces = np.maximum.reduce([np.ceil(lengths / GRID_STEP), np.ceil(by_error), np.ones_like(lengths)])
+        if pieces.sum() + 1 < GRID_MIN_POINTS:
+            pieces = np.ceil(pieces * (GRID_MIN_POINTS - 1) / pieces.sum())
+        pieces = pieces.astype(int)
+        if pieces.sum() + 1 > GRID_MAX_POINTS:
+            raise InvalidInputError(
+                f"the path would need {int(pieces.sum() + 1)} grid points, more than {GRID_MAX_POINTS}; "
+                "pass grid_points= to choose fewer"
+            )
+    else:
+        if (
+            isinstance(grid_points, bool)
+            or not isinstance(grid_points, numbers.Integral)
+            or not (3 <= int(grid_points) <= GRID_MAX_POINTS)
+        ):
+            raise InvalidInputError(
+                f"grid_points must be None (automatic) or an integer in [3, {GRID_MAX_POINTS}], got {grid_points!r}"
+            )
+        count = int(grid_points)
+        if count < path.knots.size:
+            grid = np.linspace(0.0, path.length, count)
+            grid[-1] = path.length
+            return grid
+        # Largest-remainder allocation of count - 1 intervals, at least one per waypoint interval.
+        share = lengths / path.length * (count - 1)
+        pieces = np.maximum(np.floor(share), 1).astype(int)
+        while pieces.sum() < count - 1:
+            pieces[int(np.argmax(share - pieces))] += 1
+        while pieces.sum() > count - 1:
+            pieces[int(np.argmax(np.where(pieces > 1, pieces - share, -np.inf)))] -= 1
+    starts, ends = path.knots[:-1], path.knots[1:]
+    parts = [a + (b - a) * np.arange(c) / c for a, b, c in zip(starts, ends, pieces, strict=True)]
+    return np.concatenate([*parts, [path.length]])

@@ -1,0 +1,150 @@
+"""Verification of a timed motion against the limits (step 5 of :mod:`kinesynth.solvers.timing`).
+
+Velocities, accelerations and torques evaluated analytically at the output samples, at the time law's
+breakpoints and on both sides of every jump; the uniform slowdown that removes an excess.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kinesynth.errors import InfeasibleError
+from kinesynth.solvers.timing.laws import Motion
+from kinesynth.solvers.timing.problem import TimingProblem
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance of the final verification against the limits.
+VERIFY_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """The worst sample of one kind of limit: |value| / limit, where and when (output clock)."""
+
+    kind: str
+    ratio: float
+    joint: str
+    time: float
+    limit: float
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.ratio:.4f} of the limit ({self.limit:.4g}) at joint {self.joint!r}, t={self.time:.4g} s"
+
+
+@dataclass
+class Measured:
+    times: FloatArray
+    s: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    gravity: FloatArray | None
+    dynamic: FloatArray | None
+
+
+def measure(
+    problem: TimingProblem, times: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray, s: FloatArray
+) -> Measured:
+    g = d = None
+    if problem.dynamics is not None:
+        g, d = problem.dynamics.split(q, qd, qdd)
+    return Measured(times, s, q, qd, qdd, g, d)
+
+
+def check_times(law: Any, period: float) -> FloatArray:
+    """Where the limits are verified: the output sample times, every breakpoint of the time law (the
+    TOPP-RA grid points, where the path acceleration switches) and both sides of every time where p''
+    or s̈ jumps inside an interval (waypoints between grid points; the demonstration's samples)."""
+    duration = float(law.duration)
+    samples = np.arange(math.floor(duration / period + 1e-9) + 1) * period
+    eps = 1e-9 * max(1.0, duration)
+    points = np.concatenate([samples, [duration], law.breakpoints, law.jumps - eps])
+    return np.unique(np.clip(points, 0.0, duration))
+
+
+def measure_law(problem: TimingProblem, law: Any) -> Measured:
+    times = check_times(law, problem.period)
+    q, qd, qdd, s = Motion(problem.path, law).evaluate(times)
+    return measure(problem, times, q, qd, qdd, s)
+
+
+def kinematic_stretch(problem: TimingProblem, m: Measured) -> float:
+    rv = float(np.max(np.abs(m.qd) / problem.velocity))
+    ra = float(np.max(np.abs(m.qdd) / problem.acceleration))
+    return max(rv, math.sqrt(ra))
+
+
+def torque_stretch(problem: TimingProblem, m: Measured, k_min: float) -> float:
+    """Smallest k >= k_min with |g + d / k²| <= limit at every measured sample.
+
+    With y = 1/k², each sample and joint allows y in an interval (the torque is affine in y); the
+    largest y of the intersection is the smallest slowdown. Where the motion needs its own dynamics to
+    stay within a limit gravity alone exceeds, slowing down makes it worse: if no y fits, raise.
+    """
+    if m.gravity is None or m.dynamic is None or problem.effort is None:
+        return k_min
+    g, d = m.gravity, m.dynamic
+    y_best = 1.0 / k_min**2
+    for relax in (1.0, 1.0 + VERIFY_RTOL):
+        limit = problem.effort[None, :] * relax
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lower = np.where(d > 0, (-limit - g) / d, np.where(d < 0, (limit - g) / d, -np.inf))
+            upper = np.where(d > 0, (limit - g) / d, np.where(d < 0, (-limit - g) / d, np.inf))
+        upper = np.where((d == 0) & (np.abs(g) > limit), -np.inf, upper)
+        y = min(y_best, float(np.min(upper)))
+        if y > 0.0 and y >= float(np.max(lower)) - 1e-12 * abs(y):
+            return 1.0 / math.sqrt(y)
+    worst = np.argmax(lower) if float(np.max(lower)) > y else np.argmin(upper)
+    i, j = (int(v) for v in np.unravel_index(int(worst), upper.shape))
+    name = problem.effort_names[j]
+    raise InfeasibleError(
+        f"no uniform slowdown keeps the torque of joint {name!r} within its limit {problem.effort[j]:.4g} "
+        f"(effort_limit × effort_scale {problem.effort_scale:g}) at path position s={m.s[i]:.6g} "
+        f"({where(problem, float(m.s[i]))}): gravity alone needs {g[i, j]:.4g} there",
+        conflicts=(f"torque:{name}",),
+    )
+
+
+def where(problem: TimingProblem, s: float) -> str:
+    knots = problem.path.knots
+    k = int(np.clip(np.searchsorted(knots, s, side="right") - 1, 0, knots.size - 2))
+    a, b = (int(problem.source_index[k]), int(problem.source_index[k + 1]))
+    fraction = 100.0 * s / problem.path.length
+    if abs(s - knots[k]) <= 1e-9 * max(1.0, problem.path.length):
+        return f"{fraction:.0f}% along the path, at waypoint {a}"
+    return f"{fraction:.0f}% along the path, between waypoints {a} and {b}"
+
+
+def _check(
+    kind: str, values: FloatArray, limit: FloatArray, times: FloatArray, names: Sequence[str], offset: float
+) -> LimitCheck:
+    ratio = np.abs(values) / limit[None, :]
+    i, j = (int(v) for v in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
+    return LimitCheck(kind, float(ratio[i, j]), names[j], float(times[i] + offset), float(limit[j]))
+
+
+def verify(
+    problem: TimingProblem, m: Measured, offset: float
+) -> tuple[LimitCheck, LimitCheck, LimitCheck | None]:
+    velocity = _check("velocity", m.qd, problem.velocity, m.times, problem.names, offset)
+    acceleration = _check("acceleration", m.qdd, problem.acceleration, m.times, problem.names, offset)
+    torque = None
+    if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
+        torque = _check(
+            "torque", m.gravity + m.dynamic, problem.effort, m.times, problem.effort_names, offset
+        )
+    failed = [c for c in (velocity, acceleration, torque) if c is not None and c.ratio > 1.0 + VERIFY_RTOL]
+    if failed:
+        raise InfeasibleError(
+            "the timed trajectory fails verification against the limits (relative tolerance "
+            f"{VERIFY_RTOL:g}): " + "; ".join(map(str, failed)),
+            conflicts=tuple(f"{c.kind}:{c.joint}" for c in failed),
+        )
+    return velocity, acceleration, torque
