@@ -17,7 +17,7 @@ from kinesynth.solvers.klinokinesis import (
 )
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
-from kinesynth.solvers.trajectory import TrajectoryResult, project_trajectory
+from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
@@ -45,6 +45,7 @@ __all__ = [
     "klinokinesis_minimize",
     "list_robots",
     "load_robot",
+    "project_motion",
     "project_posture",
     "project_postures",
     "project_trajectory",
