@@ -88,7 +88,7 @@ def test_fredholm_nystrom_approaches_the_chain_as_n_grows() -> None:
     for n in (16, 32, 64):
         eta = 2 * np.pi / n * np.sqrt(2 * 0.25)
         assert nu_for_eta(eta, n) == pytest.approx(0.25)
-        theta, density = fredholm_stationary(eta, points=1600)
+        theta, density = fredholm_stationary(eta, points=1200)
         h = theta[1] - theta[0]
         assert density.sum() * h == pytest.approx(1.0, abs=1e-9)
         continuous = density[np.abs(theta) > np.pi / 2].sum() * h
