@@ -102,14 +102,19 @@ def generator(seed: SeedLike) -> np.random.Generator:
 # ----------------------------------------------------------------------------------------------------
 # The rule
 # ----------------------------------------------------------------------------------------------------
+def row_norms(d: FloatArray) -> FloatArray:
+    """Euclidean norm of each row of ``d``, as a column (B, 1)."""
+    return np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
+
+
 def random_directions(rng: np.random.Generator, count: int, dim: int) -> FloatArray:
     """``count`` directions uniform on the unit sphere in ``dim`` dimensions (normalised Gaussians)."""
     d = rng.standard_normal((count, dim))
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    while not np.all(norm > 0.0):  # probability zero; redraw rather than divide by 0
+    norm = row_norms(d)
+    while norm.min() <= 0.0:  # probability zero; redraw rather than divide by 0
         bad = norm[:, 0] <= 0.0
         d[bad] = rng.standard_normal((int(bad.sum()), dim))
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        norm = row_norms(d)
     return d / norm
 
 
@@ -149,17 +154,19 @@ class Klinokinesis:
         Improved runs keep their direction perturbed by η; the others draw a new uniform direction.
         """
         flags = self.improvement(improved, delta_E)
-        direction = self.direction
         if self.eta:
-            direction = direction + self.eta * self.rng.standard_normal(direction.shape)
-            norm = np.linalg.norm(direction, axis=1, keepdims=True)
-            flags = flags & (norm[:, 0] > 0.0)
-            direction /= np.where(norm > 0.0, norm, 1.0)
+            direction = self.direction + self.eta * self.rng.standard_normal(self.direction.shape)
+            norm = row_norms(direction)
+            if norm.min() <= 0.0:  # probability zero: a kept direction cancelled by its noise is redrawn
+                flags = flags & (norm[:, 0] > 0.0)
+                norm[norm <= 0.0] = 1.0
+            direction /= norm
         else:
-            direction = direction.copy()
+            direction = self.direction.copy()
         redraw = ~flags
-        if redraw.any():
-            direction[redraw] = random_directions(self.rng, int(redraw.sum()), self.dim)
+        count = int(np.count_nonzero(redraw))
+        if count:
+            direction[redraw] = random_directions(self.rng, count, self.dim)
         self.direction = direction
         self.steps += 1
 
@@ -167,6 +174,8 @@ class Klinokinesis:
         self, improved: bool | ArrayLike | None, delta_E: float | ArrayLike | None
     ) -> NDArray[np.bool_]:
         """The improvement bits as a (B,) bool array, from exactly one of ``improved`` and ``delta_E``."""
+        if self.batch is None and delta_E is None and isinstance(improved, bool | np.bool_):
+            return np.array([bool(improved)])
         if (improved is None) == (delta_E is None):
             raise InvalidInputError("tell needs exactly one of improved (bool) and delta_E (number)")
         count = self.direction.shape[0]
@@ -327,10 +336,20 @@ def stationary_distribution(n_states: int, nu: float, method: str = "closed") ->
     * p_i = (-48 i² + 48 i (N + 1) - 12 N - 9 N²) / (N (8 + 6N + N² + 96ν))  if N/4 < i <= 3N/4,
     * p_i = 96 ν / (N (8 + 6N + N² + 96ν))                                    otherwise,
 
-    using 48 (i - N/4)(3N/4 + 1 - i) = -48 i² + 48 i (N + 1) - 12 N - 9 N². This is the slide's result:
-    its legible parts (the denominator, the first case and its split at i = N/4 and i = 3N/4 + 1, the
-    fragments "48", "i(N+1)", "-12N" and "N²" of the second) agree with it, and the chain is the one of
-    the slide's difference equations (good states drift by ν to each side, every state gets g).
+    using 48 (i - N/4)(3N/4 + 1 - i) = -48 i² + 48 i (N + 1) - 12 N - 9 N².
+
+    Against the slide ("η tradeoff", long-term behaviour; its text is partly garbled in the source): the
+    denominator N(8 + 6N + N² + 96ν) and the first case 24(N + 4)ν / (…) with its split at i = N/4 and
+    i = 3N/4 + 1 are legible and equal the above exactly. The second case reads "48 448i(N+1)-12N-ON²":
+    its fragments "48", "48i(N+1)", "-12N" and "N²" match -48 i² + 48 i (N + 1) - 12 N - 9 N² if the
+    leading minus is lost, the garbled "4" stands for "i² +" and "O" for 9; its range is garbled
+    ("Trl<is=f") where N/4 < i <= 3N/4 is expected. The third
+    numerator is illegible ("o"); 96ν is what the chain gives. The chain itself is the one of the slide's
+    difference equations (legible): a good state stays with 1 - 2ν and moves to each neighbour with ν,
+    the end states N/4 and 3N/4 + 1 get ν from their good neighbour, and every state gets g (the slide
+    does not define g legibly; here it is P(bad) / N, what uniform redrawing gives). The tests
+    check the closed form against the numeric eigenvector (to 1e-9) and the eigenvector against the
+    legible formulas written out independently.
     """
     n, nu = check_states(n_states), check_nu(nu)
     method = check_method(method)
