@@ -40,7 +40,7 @@ from kinesynth.solvers.klinokinesis import (
     second_eigenvalue,
     stationary_distribution,
 )
-from kinesynth.synthesis.klinokinesis_arm import reach_targets
+from kinesynth.synthesis.klinokinesis_arm import ArmReachResult, reach_targets
 from kinesynth.synthesis.klinokinesis_experiments import gradient_travel
 from kinesynth.synthesis.klinokinesis_mobile import FAULTS, faulty_robot, reach_hemisphere, render_panorama
 
@@ -480,7 +480,7 @@ def arm_section(report: Report, quick: bool) -> None:
     report.section("Arm reaching three virtual targets", "Applications — pneumatic robot arm", name, text)
 
 
-def step_cosines(result: object) -> np.ndarray:
+def step_cosines(result: ArmReachResult) -> np.ndarray:
     """cos of the angle between each hand step and the direction to the target it was heading for."""
     effector = result.effector
     goals = np.concatenate([np.repeat(t.target[None], t.steps, axis=0) for t in result.targets])
