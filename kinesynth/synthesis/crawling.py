@@ -177,10 +177,10 @@ def add_inertial(body: ET.Element, inertia: pin.Inertia) -> None:
         ET.SubElement(body, "inertial", pos=numbers(inertia.lever), mass=numbers([MIN_MASS]),
                       diaginertia=numbers([MIN_INERTIA] * 3))  # fmt: skip
         return
-    I = np.asarray(inertia.inertia)
-    values = np.linalg.eigvalsh(I)
-    I = I + np.eye(3) * max(MIN_INERTIA - values.min(), 0.0)
-    full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    tensor = np.asarray(inertia.inertia)
+    values = np.linalg.eigvalsh(tensor)
+    tensor = tensor + np.eye(3) * max(MIN_INERTIA - values.min(), 0.0)
+    full = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2]]
     ET.SubElement(
         body, "inertial", pos=numbers(inertia.lever), mass=numbers([mass]), fullinertia=numbers(full)
     )
