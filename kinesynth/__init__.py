@@ -12,13 +12,16 @@ from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
 from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_trajectory
+from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
 __all__ = [
+    "CPGStates",
     "CollisionDistances",
     "FitReport",
+    "HopfNetwork",
     "InfeasibleError",
     "InvalidInputError",
     "KeyframeMotion",

@@ -49,6 +49,7 @@ FloatArray = NDArray[np.float64]
 
 STRUCTURES = ("chain", "tree", "star", "full", "homologous")
 METHODS = ("rk4", "solve_ivp")
+MODES = ("x", "state")
 #: Cap on integration steps of one ``simulate`` call (a mistyped dt would allocate gigabytes).
 MAX_STEPS = 20_000_000
 #: Samples per period below which a projected cycle is refused (its velocity rows would be meaningless).
@@ -206,7 +207,11 @@ class HopfNetwork:
     for ``homologous``), or an explicit (n, n) matrix W of the weights wᵢⱼ (then ``n`` may be None).
     ``mu`` (rad² of the output x), ``omega`` (rad/s): a number or one per oscillator; ``gamma`` (1/s): the
     rate of convergence to the limit cycle; ``phases``: the wanted phase of each oscillator (rad, default
-    zeros), reached through the phase-biased coupling.
+    zeros), reached through the phase-biased coupling. ``mode``: ``"x"`` couples into ẋ only, as on the
+    slide; ``"state"`` couples the partner's whole rotated state into (ẋ, ẏ) (Righetti & Ijspeert 2006),
+    which leaves the locked orbits circular, so that every wanted phase offset and the frequency ω are
+    reached exactly (with ``"x"``, offsets other than 0 and π come with a periodic ripple of the
+    instantaneous phase difference, and coupling shifts the frequency).
     """
 
     def __init__(
@@ -220,6 +225,7 @@ class HopfNetwork:
         coupling: float = 1.0,
         phases: ArrayLike | None = None,
         limbs: int = 2,
+        mode: str = "x",
     ) -> None:
         if isinstance(structure, str):
             if n is None:
@@ -239,10 +245,12 @@ class HopfNetwork:
         self.omega = per_oscillator(omega, "omega", self.n, positive=False)
         self.gamma = check_positive(gamma, "gamma", unit="1/s")
         self.phases = np.zeros(self.n) if phases is None else per_oscillator(phases, "phases", self.n, False)
+        self.mode = check_choice(mode, "mode", MODES)
         bias = self.phases[:, None] - self.phases[None, :]
-        self.Wx = W * np.cos(bias)
-        self.Wy = -W * np.sin(bias)
-        for array in (self.W, self.mu, self.omega, self.phases, self.Wx, self.Wy):
+        self.Wx, self.Wy = W * np.cos(bias), -W * np.sin(bias)  # rows of ẋ: (R(Δ) s_j)_x
+        state = self.mode == "state"
+        self.Vx, self.Vy = (W * np.sin(bias), W * np.cos(bias)) if state else (0 * W, 0 * W)  # rows of ẏ
+        for array in (self.W, self.mu, self.omega, self.phases, self.Wx, self.Wy, self.Vx, self.Vy):
             array.setflags(write=False)
 
     def __repr__(self) -> str:
@@ -252,7 +260,7 @@ class HopfNetwork:
         """(ẋ, ẏ) of the network at states x, y (..., n)."""
         growth = self.gamma * (self.mu - (x * x + y * y))
         dx = growth * x - self.omega * y + x @ self.Wx.T + y @ self.Wy.T
-        dy = growth * y + self.omega * x
+        dy = growth * y + self.omega * x + x @ self.Vx.T + y @ self.Vy.T
         return dx, dy
 
     def initial_state(self, x0: ArrayLike | None, y0: ArrayLike | None) -> tuple[FloatArray, FloatArray]:
@@ -292,18 +300,26 @@ class HopfNetwork:
         return self.reference(times, x, y, check_positive(rtol, "rtol"), check_positive(atol, "atol"))
 
     def rk4(self, times: FloatArray, x: FloatArray, y: FloatArray) -> CPGStates:
-        X, Y = np.empty((len(times), self.n)), np.empty((len(times), self.n))
-        X[0], Y[0] = x, y
+        """Classical RK4 on the stacked state s = [x, y]: ṡ = A s + γ(μ − r²) s, A the linear part."""
+        n = self.n
+        A = np.block([[self.Wx, -np.diag(self.omega) + self.Wy], [np.diag(self.omega) + self.Vx, self.Vy]])
+        At, gamma, mu = A.T.copy(), self.gamma, np.concatenate([self.mu, self.mu])
+
+        def rate(s: FloatArray) -> FloatArray:
+            r2 = s[:n] * s[:n] + s[n:] * s[n:]
+            return s @ At + gamma * (mu - np.concatenate([r2, r2])) * s
+
+        out = np.empty((len(times), 2 * n))
+        out[0] = s = np.concatenate([x, y])
         dt = times[1] - times[0] if len(times) > 1 else 0.0
         for k in range(1, len(times)):
-            k1x, k1y = self.derivative(x, y)
-            k2x, k2y = self.derivative(x + 0.5 * dt * k1x, y + 0.5 * dt * k1y)
-            k3x, k3y = self.derivative(x + 0.5 * dt * k2x, y + 0.5 * dt * k2y)
-            k4x, k4y = self.derivative(x + dt * k3x, y + dt * k3y)
-            x = x + dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
-            y = y + dt / 6.0 * (k1y + 2 * k2y + 2 * k3y + k4y)
-            X[k], Y[k] = x, y
-        return CPGStates(times, X, Y)
+            k1 = rate(s)
+            k2 = rate(s + 0.5 * dt * k1)
+            k3 = rate(s + 0.5 * dt * k2)
+            k4 = rate(s + dt * k3)
+            s = s + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            out[k] = s
+        return CPGStates(times, out[:, :n].copy(), out[:, n:].copy())
 
     def reference(
         self, times: FloatArray, x: FloatArray, y: FloatArray, rtol: float, atol: float

@@ -55,6 +55,7 @@ from scipy.optimize import brentq
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.collision import shape_points
 from kinesynth.robots.model import Robot
+from kinesynth.solvers.klinokinesis import KlinokinesisResult, klinokinesis_maximize
 from kinesynth.solvers.posture import project_posture
 from kinesynth.synthesis.cpg import HopfNetwork, PeriodicProjection, project_cycle
 from kinesynth.trajectory import Trajectory
@@ -67,6 +68,7 @@ __all__ = [
     "CrawlingPreset",
     "CrawlingSimulation",
     "Rollout",
+    "Tuning",
     "crawling_posture",
     "mjcf",
 ]
@@ -509,7 +511,7 @@ class CrawlingGait:
     def cycle(self, parameters: ArrayLike) -> Trajectory:
         """One period of the CPG's joint trajectory (all robot joints, the others at the crawl posture)."""
         p = self.check(parameters)
-        states = self.network(p).limit_cycle(self.rate_hz, settle=3.0 / p[0], substeps=4)
+        states = self.network(p).limit_cycle(self.rate_hz, settle=2.0 / p[0], substeps=2)
         q0 = self.posture[0]
         signs = np.array([self.preset.sign(joint) for joint in self.preset.gait_joints])
         offsets = [q0[self.robot.joint_index(j)] for j in self.preset.gait_joints]
@@ -590,3 +592,43 @@ class CrawlingObjective:
 def rollout_trajectory(rollout: Rollout, robot: Robot) -> tuple[Trajectory, FloatArray]:
     """The simulated joint angles as a ``Trajectory`` and the base poses (S, 7) beside it."""
     return Trajectory(rollout.times, rollout.joints, robot.joint_names), rollout.base.copy()
+
+
+# -------------------------------------------------------------------------------------------- tuning
+@dataclass(frozen=True)
+class Tuning:
+    """What ``tune_gait`` did: the best ``parameters`` and their ``speed`` (m/s), the untuned gait's
+    ``initial_speed``, the speed of every evaluation in order (``history``), and the rule's own result."""
+
+    parameters: FloatArray
+    speed: float
+    initial_speed: float
+    history: FloatArray
+    result: KlinokinesisResult
+
+    @property
+    def evaluations(self) -> int:
+        return len(self.history)
+
+
+def tune_gait(
+    objective: CrawlingObjective,
+    budget: int,
+    *,
+    eta: float = 0.5,
+    step: float = 0.08,
+    seed: int = 0,
+    start: ArrayLike | None = None,
+) -> Tuning:
+    """Klinokinesis on the crawling speed (slides, part 2, "Applications — humanoid robot").
+
+    The one-bit rule walks the gait parameters scaled to [0, 1] (``CrawlingGait.to_unit``; a point outside
+    is clipped into the box when evaluated) from ``start`` (default: the untuned gait), ``step`` the length
+    of one move in those units, ``eta`` the noise on a kept direction; ``budget`` evaluations in all, the
+    first at the start. Only "faster than the previous evaluation or not" reaches the rule.
+    """
+    budget = check_count(budget, "budget", maximum=100_000)
+    gait = objective.gait
+    z0 = gait.to_unit(gait.initial_parameters() if start is None else start)
+    result = klinokinesis_maximize(objective.unit, z0, eta, step, budget, seed)
+    return Tuning(gait.from_unit(result.x), result.value, float(result.history[0]), result.history, result)
