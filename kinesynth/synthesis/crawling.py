@@ -3,6 +3,10 @@
 The slides tune a CPG network's parameters with the one-bit rule to maximise a humanoid's crawling speed.
 This module builds that objective from the project's own robot models.
 
+Robot: g1 (``PRESETS``). iCub, the classic crawling robot, is not preset: under its convex collision
+hulls the root link's hull meets the left thigh's hull beyond about 0.5 rad of hip flexion, so no
+collision-free hands-and-knees posture exists for it in this model (a coarser hull set, not the robot).
+
 Physics model (every choice stated):
 
 - **Bodies** come from the robot's Pinocchio model, one MuJoCo body per joint, placed at the joint's
