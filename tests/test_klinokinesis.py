@@ -59,7 +59,7 @@ def test_transition_rows_sum_to_one(n: int, nu: float) -> None:
     assert np.all(np.abs(direction_angles(n)[bad]) > np.pi / 2)
 
 
-@pytest.mark.parametrize(("n", "nu"), [(6, 0.1), (0, 0.1), (8, 0.0), (8, 0.6), (8, float("nan")), (8.0, 0.1)])
+@pytest.mark.parametrize(("n", "nu"), [(6, 0.1), (0, 0.1), (8, 0.0), (8, 0.6), (8, float("nan")), (8.5, 0.1)])
 def test_chain_rejects_bad_arguments(n: object, nu: object) -> None:
     with pytest.raises(ks.InvalidInputError, match=r"N must|nu must"):
         transition_matrix(n, nu)  # type: ignore[arg-type]

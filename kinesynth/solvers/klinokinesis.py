@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinesynth.errors import InvalidInputError
+from kinesynth.validation import check_count, check_real
 
 __all__ = [
     "Klinokinesis",
@@ -55,28 +56,6 @@ MAX_BUDGET = 100_000_000
 # ----------------------------------------------------------------------------------------------------
 # Argument checks
 # ----------------------------------------------------------------------------------------------------
-def check_count(value: object, field: str, minimum: int = 1, maximum: int | None = None) -> int:
-    """``value`` as an int if it is an integer in [minimum, maximum], else an ``InvalidInputError``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InvalidInputError(f"{field} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum or (maximum is not None and value > maximum):
-        bound = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
-        raise InvalidInputError(f"{field} must be an integer {bound}, got {value!r}")
-    return int(value)
-
-
-def check_real(value: object, field: str, low: float, high: float = math.inf, *, open_low: bool) -> float:
-    """``value`` as a finite float in (low, high] (``open_low``) or [low, high], else an error."""
-    valid = f"a finite number {'>' if open_low else '>='} {low}" + (
-        f" and <= {high}" if high < math.inf else ""
-    )
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise InvalidInputError(f"{field} must be {valid}, got {value!r}")
-    if (value <= low if open_low else value < low) or value > high:
-        raise InvalidInputError(f"{field} must be {valid}, got {value!r}")
-    return float(value)
-
-
 def check_states(n_states: object) -> int:
     """The number of discretised directions N: an integer >= 4 divisible by 4."""
     n = check_count(n_states, "N", minimum=4)
@@ -87,7 +66,7 @@ def check_states(n_states: object) -> int:
 
 def check_nu(nu: object) -> float:
     """The drift probability ν of the chain: 0 < ν <= 1/2 (a good state keeps 1 - 2ν)."""
-    return check_real(nu, "nu", 0.0, 0.5, open_low=True)
+    return check_real(nu, "nu", minimum=0.0, maximum=0.5, include_minimum=False)
 
 
 def generator(seed: SeedLike) -> np.random.Generator:
@@ -134,8 +113,8 @@ class Klinokinesis:
         self, dim: int, eta: float, step: float = 1.0, seed: SeedLike = 0, batch: int | None = None
     ) -> None:
         self.dim = check_count(dim, "dim")
-        self.eta = check_real(eta, "eta", 0.0, open_low=False)
-        self.step = check_real(step, "step", 0.0, open_low=True)
+        self.eta = check_real(eta, "eta", minimum=0.0)
+        self.step = check_real(step, "step", minimum=0.0, include_minimum=False)
         self.batch = None if batch is None else check_count(batch, "batch")
         self.rng = generator(seed)
         self.direction = random_directions(self.rng, self.batch or 1, self.dim)
@@ -405,7 +384,7 @@ def nu_for_eta(eta: float, n_states: int) -> float:
     Valid while ν <= 1/2, i.e. η <= 2π/N.
     """
     n = check_states(n_states)
-    eta = check_real(eta, "eta", 0.0, open_low=True)
+    eta = check_real(eta, "eta", minimum=0.0, include_minimum=False)
     nu = eta * eta * n * n / (8.0 * np.pi**2)
     if nu > 0.5:
         raise InvalidInputError(
@@ -430,7 +409,7 @@ def fredholm_stationary(eta: float, points: int = 2000) -> tuple[FloatArray, Flo
     The second form is discretised with the midpoint rule on ``points`` nodes over [-π, π) and solved as
     one linear system. Returns the nodes θ (points,) and the density p (points,) in 1/rad.
     """
-    eta = check_real(eta, "eta", 0.0, open_low=True)
+    eta = check_real(eta, "eta", minimum=0.0, include_minimum=False)
     m = check_count(points, "points", minimum=8, maximum=20_000)
     h = 2.0 * np.pi / m
     theta = -np.pi + (np.arange(m) + 0.5) * h

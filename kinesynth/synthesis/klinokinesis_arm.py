@@ -19,9 +19,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.model import Robot
-from kinesynth.solvers.klinokinesis import Klinokinesis, check_count, check_real
+from kinesynth.solvers.klinokinesis import Klinokinesis
 from kinesynth.solvers.posture import project_posture
 from kinesynth.trajectory import Trajectory
+from kinesynth.validation import check_count, check_real
 
 __all__ = ["ArmReachResult", "TargetReach", "reach_targets"]
 
@@ -105,9 +106,9 @@ def reach_targets(
     """
     goals = check_targets(targets)
     columns = joint_indices(robot, joints)
-    speed = check_real(speed, "speed", 0.0, open_low=True)
-    dt = check_real(dt, "dt", 0.0, open_low=True)
-    tolerance = check_real(tolerance, "tolerance", 0.0, open_low=True)
+    speed = check_real(speed, "speed", minimum=0.0, include_minimum=False)
+    dt = check_real(dt, "dt", minimum=0.0, include_minimum=False)
+    tolerance = check_real(tolerance, "tolerance", minimum=0.0, include_minimum=False)
     budget = check_count(budget, "budget", maximum=1_000_000)
     robot.frame_id(frame)
     q = robot.check_posture(robot.posture("neutral") if start is None else np.asarray(start, float), "start")

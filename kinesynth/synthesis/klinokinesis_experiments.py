@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinesynth.errors import InvalidInputError
-from kinesynth.solvers.klinokinesis import Klinokinesis, check_count, check_real
+from kinesynth.solvers.klinokinesis import Klinokinesis
+from kinesynth.validation import check_count, check_real
 
 __all__ = ["GOALS", "GradientTravel", "gradient_travel"]
 
@@ -65,7 +66,7 @@ def gradient_travel(
     delay = check_count(delay, "delay", minimum=0, maximum=steps)
     if goal not in GOALS:
         raise InvalidInputError(f"goal must be one of {', '.join(map(repr, GOALS))}; got {goal!r}")
-    gain = None if beta is None else 10.0 ** -check_real(beta, "beta", 0.0, open_low=False)
+    gain = None if beta is None else 10.0 ** -check_real(beta, "beta", minimum=0.0)
     rule = Klinokinesis(dim, eta, step=step, seed=seed, batch=runs)
     x = np.zeros((runs, rule.dim))
     if goal == "origin":
