@@ -7,7 +7,6 @@ into temporary folders.
 
 from __future__ import annotations
 
-import importlib
 import json
 import shutil
 from pathlib import Path
@@ -24,14 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 SHIPPED = sorted(SCENARIOS.glob("*.yaml"))
 THESIS_VERBS = ("reach", "return", "handshake", "bicep_curl")
-
-
-def _has_projection() -> bool:
-    try:
-        module = importlib.import_module("kinesynth.solvers.trajectory_projection")
-    except ImportError:
-        return False
-    return hasattr(module, "project_trajectory")
 
 
 def run_once(path: Path) -> object:
@@ -385,49 +376,23 @@ PROJECT = (
 )
 
 
-def test_project_step_plumbing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The step hands project_trajectory the whole robot's trajectory and the margin in metres, and
-    keeps the input's joints (a stand-in solver, so this runs whatever the state of the real one)."""
-    import sys
-    import types
-    from dataclasses import dataclass, field
-
-    calls = []
-
-    @dataclass
-    class Result:
-        trajectory: Trajectory
-        status: str = "solved"
-        iterations: int = 1
-        min_distance: np.ndarray = field(default_factory=lambda: np.array([0.05]))
-
-    def project_trajectory(robot, traj, margin=0.01, **options):
-        calls.append((traj.joint_names, margin))
-        return Result(Trajectory(traj.times, traj.positions * 0.5, traj.joint_names))
-
-    module = types.ModuleType("kinesynth.solvers.trajectory_projection")
-    module.project_trajectory = project_trajectory
-    monkeypatch.setitem(sys.modules, "kinesynth.solvers.trajectory_projection", module)
-    result = run_once(write(tmp_path, "p.yaml", PROJECT))
-    names, margin = calls[0]
-    assert margin == pytest.approx(0.02) and len(names) == 6
-    np.testing.assert_allclose(
-        result.trajectories["safe"].positions, 0.5 * result.trajectories["fold"].positions
-    )
-    assert result.steps[1]["status"] == "solved" and result.steps[1]["min_distance_m"] == 0.05
-
-
-@pytest.mark.skipif(
-    not _has_projection(), reason="kinesynth.solvers.trajectory_projection.project_trajectory is not there yet"
-)
 def test_project_step(tmp_path: Path) -> None:
+    """The step hands project_trajectory the robot's trajectory with the margin in metres (2 cm here)
+    and reports the solver's own figures; the result keeps the input's joints and its clearance."""
+    from kinesynth import load_robot
+    from kinesynth.solvers.trajectory_projection import project_trajectory
+
     result = run_once(write(tmp_path, "p.yaml", PROJECT))
     project = result.steps[1]
-    assert project["status"] == "solved"
-    safe = result.trajectories["safe"]
-    from kinesynth import load_robot
-
     robot = load_robot("isac_arm")
+    fold, safe = result.trajectories["fold"], result.trajectories["safe"]
+    direct = project_trajectory(robot, fold, margin=0.02)
+    assert project["status"] == direct.status == "solved"
+    assert safe.joint_names == fold.joint_names
+    np.testing.assert_array_equal(safe.positions, direct.trajectory.positions)
+    assert project["min_distance_m"] == pytest.approx(float(np.min(direct.min_distance)), abs=0)
+    assert project["changed_samples"] == direct.changed_samples > 0
+    assert project["max_change_rad"] == pytest.approx(float(np.abs(safe.positions - fold.positions).max()))
     worst = min(robot.collision_distances(q).min_distance for q in safe.positions)
     assert worst >= min(0.02, float(robot.reference_clearance.min())) - 1e-3
 

@@ -24,9 +24,18 @@ from rich.table import Table
 from rich.text import Text
 
 from kinesynth.errors import KinesynthError
-from kinesynth.scenario.regression import STATUS_UPDATED, Comparison, compare, golden_folder, update_goldens
-from kinesynth.scenario.runner import RunResult, commit, discard, run_variant, temporary_folder
-from kinesynth.scenario.schema import SCENARIO_SUFFIXES, ScenarioError, ScenarioFile, load_scenario
+from kinesynth.scenario.layout import (
+    METRICS_FILE,
+    SCENARIO_SUFFIXES,
+    commit,
+    discard,
+    golden_folder,
+    point_folder,
+    temporary_folder,
+)
+from kinesynth.scenario.regression import STATUS_UPDATED, Comparison, compare, update_goldens
+from kinesynth.scenario.runner import RunResult, run_variant
+from kinesynth.scenario.schema import ScenarioError, ScenarioFile, load_scenario
 from kinesynth.trajectory import Trajectory
 
 __all__ = ["JobOutcome", "check_command", "find_scenarios", "load_all", "run_command"]
@@ -227,7 +236,7 @@ def run_command(
         for scenario, index in _jobs_of(scenarios):
             tmp = temporaries[scenario.name]
             variant = scenario.variants[index][0]
-            jobs.append((scenario, index, tmp / variant.id if variant.id else tmp))
+            jobs.append((scenario, index, point_folder(tmp, variant.id)))
         outcomes = execute(jobs, workers, errors, extra_per_job=1)
     except BaseException:
         for tmp in temporaries.values():
@@ -273,7 +282,7 @@ def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
     data = (
         json.dumps({"scenario": outcomes[0].scenario, "runs": rows}, indent=2, default=str) + "\n"
     ).encode()
-    atomic_write(folder / "metrics.json", lambda fh: fh.write(data))
+    atomic_write(folder / METRICS_FILE, lambda fh: fh.write(data))
 
 
 def _ratio(metrics: dict, kind: str) -> str:
@@ -327,11 +336,7 @@ def _print_batch(
     table.add_column("results")
     for outcome in outcomes:
         durations = [m.get("duration_s", 0.0) for m in outcome.summary.values()]
-        folder = (
-            destinations[outcome.scenario] / outcome.variant
-            if outcome.variant
-            else destinations[outcome.scenario]
-        )
+        folder = point_folder(destinations[outcome.scenario], outcome.variant)
         table.add_row(
             Text(outcome.scenario),
             Text(outcome.label),

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from kinesynth.errors import KinesynthError
+from kinesynth.scenario.layout import golden_file, golden_folder, golden_names
 from kinesynth.trajectory import Trajectory
 
 __all__ = ["Comparison", "compare", "golden_folder", "update_goldens"]
@@ -53,10 +54,6 @@ class Comparison:
         return self.status == STATUS_REGRESSION
 
 
-def golden_folder(golden_dir: Path, variant: str) -> Path:
-    return golden_dir / variant if variant else golden_dir
-
-
 def _load(path: Path) -> Trajectory:
     return Trajectory.load(path)
 
@@ -72,10 +69,10 @@ def compare(
     """Compare the trajectories ``names`` of ``produced`` with the goldens in ``folder``."""
     position_tol, rms_tol, time_tol = tolerances
     rows = []
-    stored = sorted(p.stem for p in folder.glob("*.csv")) if folder.is_dir() else []
+    stored = golden_names(folder)
     for name in names:
         traj = produced[name]
-        path = folder / f"{name}.csv"
+        path = golden_file(folder, name)
         base = {"scenario": scenario, "variant": variant, "trajectory": name, "samples": traj.n_samples}
         if not path.is_file():
             rows.append(
@@ -172,7 +169,7 @@ def update_goldens(golden_dir: Path, runs: list[tuple[str, dict[str, Trajectory]
             folder = golden_folder(tmp, variant)
             folder.mkdir(parents=True, exist_ok=True)
             for name in names:
-                trajectories[name].save(folder / f"{name}.csv")
+                trajectories[name].save(golden_file(folder, name))
         if golden_dir.exists():
             os.replace(golden_dir, old)
         os.replace(tmp, golden_dir)
