@@ -96,7 +96,7 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
         return np.array([result.min_distance for result in geometry_data.distanceResults])
 
     def clear_fk() -> None:
-        robot._fk_key = None
+        robot.invalidate_kinematics()
 
     rows = []
     for label, postures in posture_sets(robot, standing_calls).items():

@@ -10,8 +10,7 @@ import kinesynth as ks
 from kinesynth.robots.support import support_polygon
 from kinesynth.solvers import linearisation as L
 from kinesynth.solvers import posture as P
-from kinesynth.solvers import qp as qp_module
-from kinesynth.solvers.qp import DAQPWorkspace, OSQPWorkspace, solve_cvxpy
+from kinesynth.solvers.qp import osqp_backend, solve
 
 MARGIN = 0.01
 
@@ -148,14 +147,8 @@ def linearised_problems(robot: ks.Robot, count: int) -> list:
     problems = []
     for q in random_requests(robot, count, seed=11):
         request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "osqp", 50, 0.01)
-        problems.append(L.build_qp(request, L.evaluate(request, start))[0])
+        problems.append(L.build_qp(request, L.evaluate(request, start)))
     return problems
-
-
-def backend_workspace(backend: str, qp) -> OSQPWorkspace | DAQPWorkspace:
-    if backend == "daqp":
-        return DAQPWorkspace(qp.shape)
-    return OSQPWorkspace(np.eye(qp.shape[1], dtype=bool), np.ones(qp.A.shape, dtype=bool))
 
 
 @pytest.mark.parametrize("backend", ["osqp", "daqp"])
@@ -164,8 +157,8 @@ def test_backends_agree_with_cvxpy_on_the_linearised_qp(name: str, backend: str)
     robot = ks.load_robot(name)
     compared = 0
     for qp in linearised_problems(robot, 9):
-        ours = backend_workspace(backend, qp).solve(qp)
-        reference = solve_cvxpy(qp)
+        ours = solve(qp, backend)
+        reference = solve(qp, "cvxpy")
         assert ours.status == reference.status
         if ours.status == "solved":
             np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
@@ -175,11 +168,11 @@ def test_backends_agree_with_cvxpy_on_the_linearised_qp(name: str, backend: str)
 
 def test_osqp_resumes_to_the_tight_tolerance_when_polishing_fails(monkeypatch: pytest.MonkeyPatch) -> None:
     """ADMM stops at a loose tolerance and relies on polishing; without it the solve is resumed."""
-    monkeypatch.setitem(qp_module.OSQP_SETTINGS, "polishing", False)  # every polish "fails"
+    monkeypatch.setitem(osqp_backend.OSQP_SETTINGS, "polishing", False)  # every polish "fails"
     robot = ks.load_robot("talos")
     for qp in linearised_problems(robot, 4):
-        ours = backend_workspace("osqp", qp).solve(qp)
-        reference = solve_cvxpy(qp)
+        ours = solve(qp, "osqp")
+        reference = solve(qp, "cvxpy")
         if ours.status == "solved":
             np.testing.assert_allclose(ours.x, reference.x, atol=1e-5)
 
@@ -197,11 +190,11 @@ def test_cvxpy_backend_gives_a_verified_posture() -> None:
 def test_workspace_is_reused_across_a_batch() -> None:
     robot = ks.load_robot("isac_arm")
     requests = np.array(random_requests(robot, 12, seed=2))
-    before = {key: ws.solves for key, ws in L._WORKSPACES.get(robot, {}).items()}
+    before = {key: ws.solves for key, ws in L.workspace_cache(robot).items()}
     results = ks.project_postures(robot, requests)
     assert len(results) == 12
-    workspaces = L._WORKSPACES[robot]
-    grown = sum(ws.solves - before.get(key, 0) for key, ws in workspaces.items())
+    workspaces = L.workspace_cache(robot).items()
+    grown = sum(ws.solves - before.get(key, 0) for key, ws in workspaces)
     assert grown > len(workspaces)  # more solves than workspaces: they were reused
 
 
@@ -266,7 +259,7 @@ def test_bad_input_is_named(kwargs: dict, match: str) -> None:
 
 
 def elastic_solves(robot: ks.Robot) -> int:
-    return sum(ws.solves for key, ws in L._WORKSPACES.get(robot, {}).items() if "elastic" in key)
+    return sum(ws.solves for key, ws in L.workspace_cache(robot).items() if "elastic" in key[1])
 
 
 def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> None:
@@ -280,7 +273,7 @@ def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> Non
         request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "daqp", 50, 0.01)
         evaluation = L.evaluate(request, start)
         step, qp = L.solve_step(request, evaluation)
-        exact = DAQPWorkspace(qp.shape).solve(qp)
+        exact = solve(qp, "daqp")
         if evaluation.violations and exact.status == "solved":
             assert request.restore_exactly and elastic_solves(robot) == elastic_before
             np.testing.assert_allclose(step.x, exact.x, atol=1e-9)
@@ -293,6 +286,6 @@ def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> Non
     evaluation = L.evaluate(request, start)
     assert "balance:support_polygon" in evaluation.violations
     step, qp = L.solve_step(request, evaluation)
-    assert DAQPWorkspace(qp.shape).solve(qp).status == "infeasible"
+    assert solve(qp, "daqp").status == "infeasible"
     assert not request.restore_exactly and elastic_solves(robot) > elastic_before
     assert step.status == "solved" and any(c.startswith("balance") for c in step.conflicts), step.conflicts

@@ -103,11 +103,11 @@ def test_segment_qp_without_uncoupled_joints_gives_the_full_qps_correction() -> 
     positions = problem.reference.copy()
     evaluations = trajectory.evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     flags = trajectory.sample_flags(problem, positions, evaluations)
-    reduced, _ = trajectory.solve(problem, positions, evaluations, 0.3, flags)
+    reduced, _ = trajectory.solve_step(problem, positions, evaluations, 0.3, flags)
     every_joint = trajectory.segment_joints
     try:
         trajectory.segment_joints = lambda problem, *_: np.arange(problem.shape[1])
-        full, _ = trajectory.solve(problem, positions, evaluations, 0.3, flags)
+        full, _ = trajectory.solve_step(problem, positions, evaluations, 0.3, flags)
     finally:
         trajectory.segment_joints = every_joint
     qp = trajectory.build_qp(

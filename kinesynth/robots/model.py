@@ -166,6 +166,11 @@ class Robot:
             self._fk_key = key
         return self.data
 
+    def invalidate_kinematics(self) -> None:
+        """Forget which configuration ``self.data`` holds: call after writing into ``self.data`` with
+        Pinocchio directly (Jacobians, centre of mass), so that the next ``update_kinematics`` recomputes."""
+        self._fk_key = None
+
     def frame_id(self, frame: str) -> int:
         if not self.model.existFrame(frame):
             raise InvalidInputError(f"robot {self.name!r} has no frame {frame!r}")

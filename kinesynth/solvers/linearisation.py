@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -26,15 +26,19 @@ from kinesynth.errors import InvalidInputError
 from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot
 from kinesynth.robots.support import SupportPolygon, support_polygon
-from kinesynth.solvers.qp import (
-    QP,
-    SOLVED,
-    DAQPWorkspace,
-    OSQPWorkspace,
-    QPSolution,
-    elastic,
-    elastic_pattern,
-    solve_cvxpy,
+from kinesynth.solvers import rows
+from kinesynth.solvers.qp import BACKENDS as QP_BACKENDS
+from kinesynth.solvers.qp import QPProblem, QPResult, RowBlock, Status, WorkspaceCache, solve
+from kinesynth.validation import (
+    check_base_pose,
+    check_bool,
+    check_choice,
+    check_count,
+    check_names,
+    check_nonnegative,
+    check_posture,
+    check_vector,
+    describe,
 )
 
 #: Pairs closer than ``margin + ACTIVATION`` get a linearised row (m).
@@ -85,8 +89,11 @@ ELASTIC_PENALTY = 1e2
 ELASTIC_CURVATURE = 1e4
 
 
-#: QP backends: OSQP (ADMM, persistent workspace), DAQP (dual active set), cvxpy/Clarabel (reference).
-BACKENDS = ("osqp", "daqp", "cvxpy")
+#: QP backends: DAQP (dual active set, the default), OSQP (ADMM, persistent workspace), cvxpy (reference).
+BACKENDS = tuple(QP_BACKENDS)
+
+#: The most SQP iterations a request may ask for.
+MAX_ITERATIONS_CAP = 100_000
 
 
 @dataclass
@@ -144,10 +151,15 @@ class Evaluation:
     violations: tuple[str, ...]
 
 
-#: Persistent QP workspaces per robot and problem shape (OSQP's factorisation, DAQP's active set).
-_WORKSPACES: weakref.WeakKeyDictionary[Robot, dict[tuple, OSQPWorkspace | DAQPWorkspace]] = (
-    weakref.WeakKeyDictionary()
-)
+#: Persistent QP workspaces per robot, by problem pattern (OSQP's factorisation, DAQP's active set).
+_WORKSPACES: weakref.WeakKeyDictionary[Robot, WorkspaceCache] = weakref.WeakKeyDictionary()
+
+
+def workspace_cache(robot: Robot) -> WorkspaceCache:
+    """The posture QP workspaces of ``robot``, shared by every request on it."""
+    if robot not in _WORKSPACES:
+        _WORKSPACES[robot] = WorkspaceCache()
+    return _WORKSPACES[robot]
 
 
 def resolve_frames(robot: Robot, fixed_frames: str | Sequence[str]) -> list[int]:
@@ -157,8 +169,27 @@ def resolve_frames(robot: Robot, fixed_frames: str | Sequence[str]) -> list[int]
             raise InvalidInputError(f"robot {robot.name!r} has no feet to fix; give frame names instead")
         names = list(robot.feet)
     else:
-        names = [fixed_frames] if isinstance(fixed_frames, str) else list(fixed_frames)
+        if fixed_frames is None or not isinstance(fixed_frames, str | Sequence):
+            raise InvalidInputError(
+                f'fixed_frames must be a frame name, a list of frame names or "feet", got '
+                f"{type(fixed_frames).__name__} {describe(fixed_frames)}"
+            )
+        names = list(check_names(fixed_frames, "fixed_frames"))
     return [robot.frame_id(name) for name in names]
+
+
+def check_weights(robot: Robot, weights: np.ndarray | None) -> np.ndarray:
+    """Joint weights of the projection's objective: one finite positive number a joint (default 1)."""
+    if weights is None:
+        return np.ones(robot.nq)
+    w = check_vector(weights, "weights", robot.nq, robot.joint_names)
+    if np.any(w <= 0):
+        j = int(np.flatnonzero(w <= 0)[0])
+        raise InvalidInputError(
+            f"weights[{j}] (joint {robot.joint_names[j]!r}) is {w[j]!r}; weights must be {robot.nq} finite "
+            "positive numbers"
+        )
+    return w
 
 
 def make_request(
@@ -176,20 +207,23 @@ def make_request(
     held: np.ndarray | None = None,
 ) -> tuple[Request, np.ndarray]:
     """Check every argument and return the request and the starting configuration."""
-    q_desired = robot.check_posture(q_desired, "q_desired")
-    if not (np.isfinite(margin) and margin >= 0):
-        raise InvalidInputError(f"margin must be a finite distance >= 0 m, got {margin}")
-    if backend not in BACKENDS:
-        raise InvalidInputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    w = np.ones(robot.nq) if weights is None else np.asarray(weights, dtype=float)
-    if w.shape != (robot.nq,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-        raise InvalidInputError(f"weights must be {robot.nq} finite positive numbers, got {w!r}")
+    q_desired = check_posture(q_desired, robot.joint_names, "q_desired", robot.name)
+    margin = check_nonnegative(margin, "margin", unit="m")
+    backend = check_choice(backend, "backend", BACKENDS)
+    max_iterations = check_count(max_iterations, "max_iterations", maximum=MAX_ITERATIONS_CAP)
+    balance = check_bool(balance, "balance")
+    balance_margin = check_nonnegative(balance_margin, "balance_margin", unit="m")
+    w = check_weights(robot, weights)
+    if base_pose is not None:
+        base_pose = check_base_pose(base_pose)
     frame_ids = resolve_frames(robot, fixed_frames)
     if balance and not frame_ids:
         raise InvalidInputError("balance=True needs fixed_frames (the supporting feet)")
     free_base = bool(frame_ids) and robot.has_floating_base
     q_start = (
-        np.clip(q_desired, robot.lower, robot.upper) if start is None else robot.check_posture(start, "start")
+        np.clip(q_desired, robot.lower, robot.upper)
+        if start is None
+        else check_posture(start, robot.joint_names, "start", robot.name)
     )
     start_configuration = robot.to_configuration(q_start, base_pose)
     data = robot.update_kinematics(q_start, base_pose)
@@ -248,7 +282,7 @@ def evaluate(
         for f, target in zip(request.frame_ids, request.frame_targets, strict=True)
     ]
     com_xy = pin.centerOfMass(robot.model, data, configuration)[:2].copy() if request.support else None
-    robot._fk_key = None
+    robot.invalidate_kinematics()
     violations = list(limit_violations(robot, q))
     close = np.flatnonzero(distances.distance < request.pair_margins - DISTANCE_TOLERANCE)
     violations += [f"collision:{'|'.join(distances.pair_names[k])}" for k in close]
@@ -274,111 +308,28 @@ def variable_columns(request: Request) -> np.ndarray:
 
 
 def collision_rows(
-    request: Request, evaluation: Evaluation, columns: np.ndarray, radius: float
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Rows nᵀ(J_p2 − J_p1) and bounds margin − d for the pairs within the activation distance.
-
-    With the world-frame joint Jacobians [v_O; ω] (velocity of the point at the world origin), a point
-    p of a body moves at v_O + ω × p, so nᵀJ_p = nᵀJ_v + (p × n)ᵀJ_ω over the joints that carry the body.
-    """
-    robot, distances = request.robot, evaluation.distances
-    near = np.flatnonzero(distances.distance < request.activation_distance)
-    if not len(near):
-        return np.zeros((0, len(columns))), np.zeros(0), []
-    pin.computeJointJacobians(robot.model, robot.data, evaluation.configuration)
-    robot._fk_key = None
-    jacobian = robot.data.J[:, columns]
-    kinematics = chain_kinematics(robot)
-    joints = kinematics.geometry_joint[distances.pairs[near]]
-    support = kinematics.support[:, columns]
-    point1, point2, normal = distances.witnesses(near)
-    linear = normal @ jacobian[:3]
-    rows = (linear + cross(point2, normal) @ jacobian[3:]) * support[joints[:, 1]]
-    rows -= (linear + cross(point1, normal) @ jacobian[3:]) * support[joints[:, 0]]
-    names = [f"collision:{'|'.join(distances.pair_names[k])}" for k in near]
-    reach = np.abs(rows).sum(axis=1) * radius
-    return (
-        rows,
-        np.minimum(
-            request.pair_margins[near] + LINEARISATION_BUFFER - distances.distance[near],
-            np.minimum(MAX_PUSH, reach),
-        ),
-        names,
+    request: Request, evaluation: Evaluation, columns: np.ndarray, radius: float, slots: int = 0
+) -> RowBlock:
+    """The collision distance rows (:func:`kinesynth.solvers.rows.collision_distance`) of the pairs
+    within the request's activation distance at ``evaluation``."""
+    return rows.collision_distance(
+        request.robot,
+        evaluation.configuration,
+        evaluation.distances,
+        request.pair_margins,
+        columns,
+        activation=request.activation_distance,
+        radius=radius,
+        buffer=LINEARISATION_BUFFER,
+        max_push=MAX_PUSH,
+        slots=slots,
     )
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of two (K, 3) arrays."""
-    return np.column_stack(
-        [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ]
-    )
-
-
-@dataclass(frozen=True)
-class ChainKinematics:
-    """Per robot: the joint each collision geometry hangs on, and which velocity columns move each joint."""
-
-    geometry_joint: np.ndarray
-    support: np.ndarray  # (njoints, nv), 1.0 where the velocity column is a joint on the path to the root
-
-
-_CHAINS: weakref.WeakKeyDictionary[Robot, ChainKinematics] = weakref.WeakKeyDictionary()
-
-
-def chain_kinematics(robot: Robot) -> ChainKinematics:
-    if robot not in _CHAINS:
-        model = robot.model
-        support = np.zeros((model.njoints, model.nv))
-        for joint in range(1, model.njoints):
-            for ancestor in model.supports[joint]:
-                if ancestor > 0:
-                    start = model.joints[ancestor].idx_v
-                    support[joint, start : start + model.joints[ancestor].nv] = 1.0
-        geometry_joint = np.array([g.parentJoint for g in robot.collision_model.geometryObjects], dtype=int)
-        _CHAINS[robot] = ChainKinematics(geometry_joint, support)
-    return _CHAINS[robot]
-
-
-def frame_rows(
-    request: Request, evaluation: Evaluation, columns: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Rows Jlog6 · J_f and targets −log(M_f*⁻¹ M_f) of the fixed frames (6 each)."""
-    robot = request.robot
-    if not request.frame_ids:
-        return np.zeros((0, len(columns))), np.zeros(0), []
-    pin.computeJointJacobians(robot.model, robot.data, evaluation.configuration)
-    rows, targets, names = [], [], []
-    for f, target, error in zip(
-        request.frame_ids, request.frame_targets, evaluation.frame_errors, strict=True
-    ):
-        jacobian = pin.getFrameJacobian(robot.model, robot.data, f, pin.LOCAL)
-        rows.append(pin.Jlog6(target.actInv(robot.data.oMf[f])) @ jacobian[:, columns])
-        targets.append(-error)
-        names += [f"fixed_frame:{robot.model.frames[f].name}"] * 6
-    robot._fk_key = None
-    return np.vstack(rows), np.concatenate(targets), names
-
-
-def balance_rows(
-    request: Request, evaluation: Evaluation, columns: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Rows A_s J_com,xy and bounds b_s − A_s c_xy of the support polygon's edges."""
-    support = request.support
-    if support is None:
-        return np.zeros((0, len(columns))), np.zeros(0), []
-    robot = request.robot
-    jacobian = pin.jacobianCenterOfMass(robot.model, robot.data, evaluation.configuration)[:2, columns]
-    robot._fk_key = None
-    names = [f"balance:edge{i}" for i in range(len(support.offsets))]
-    return support.normals @ jacobian, support.slack(evaluation.com_xy), names
-
-
-def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> tuple[QP, tuple]:
-    """The linearised QP at ``evaluation`` in the step dv (over ``variable_columns``), and its shape key."""
+def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> QPProblem:
+    """The linearised QP at ``evaluation`` in the step dv (over ``variable_columns``): joint limits,
+    collision distances (padded to a power of two of at least ``COLLISION_SLOTS`` rows), fixed frames
+    and balance, stacked."""
     robot, columns = request.robot, request.columns
     n, n_base = len(columns), len(columns) - robot.nq
     q = actuated(request, evaluation.configuration)
@@ -387,119 +338,74 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
     gradient = np.zeros(n)
     if not evaluation.violations:
         gradient[n_base:] = request.weights * (q - actuated(request, request.target))
-    c_rows, c_lower, c_names = collision_rows(request, evaluation, columns, radius)
-    f_rows, f_target, f_names = frame_rows(request, evaluation, columns)
-    b_rows, b_upper, b_names = balance_rows(request, evaluation, columns)
-    slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(len(c_rows), 1)))))
-    # Row blocks: limits (nq), collision slots, fixed frames, support polygon edges.
-    starts = np.cumsum([0, robot.nq, slots, len(f_rows), len(b_rows)])
-    A = np.zeros((starts[-1], n))
-    lows, ups = np.full(starts[-1], -np.inf), np.full(starts[-1], np.inf)
-    A[: robot.nq, n_base:] = np.eye(robot.nq)
-    # A joint already at a limit may stay there (the inset only keeps the solver off the limit).
-    low = np.maximum(np.minimum(robot.lower + LIMIT_INSET - q, np.maximum(robot.lower - q, 0.0)), -radius)
-    up = np.minimum(np.maximum(robot.upper - LIMIT_INSET - q, np.minimum(robot.upper - q, 0.0)), radius)
-    if request.held is not None:  # held joints do not move
-        low[request.held], up[request.held] = 0.0, 0.0
-    lows[: robot.nq], ups[: robot.nq] = low, np.maximum(up, low)
-    A[starts[1] : starts[1] + len(c_rows)], lows[starts[1] : starts[1] + len(c_rows)] = c_rows, c_lower
-    A[starts[2] : starts[3]], lows[starts[2] : starts[3]], ups[starts[2] : starts[3]] = (
-        f_rows,
-        f_target,
-        f_target,
-    )
-    A[starts[3] :], ups[starts[3] :] = b_rows, b_upper
-    names = request.limit_names + c_names + ["unused"] * (slots - len(c_rows)) + f_names + b_names
-    key = (n, slots, len(f_rows), len(b_rows))
-    return QP(request.hessian, gradient, A, lows, ups, names), key
+    near = int(np.count_nonzero(evaluation.distances.distance < request.activation_distance))
+    slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(near, 1)))))
+    blocks = [
+        rows.joint_limits(
+            q,
+            robot.lower,
+            robot.upper,
+            request.limit_names,
+            radius=radius,
+            width=n,
+            first_column=n_base,
+            inset=LIMIT_INSET,
+            held=request.held,
+        ),
+        collision_rows(request, evaluation, columns, radius, slots),
+    ]
+    if request.frame_ids:
+        blocks.append(
+            rows.fixed_frames(
+                robot,
+                evaluation.configuration,
+                request.frame_ids,
+                request.frame_targets,
+                evaluation.frame_errors,
+                columns,
+            )
+        )
+    if request.support is not None:
+        blocks.append(
+            rows.balance(robot, evaluation.configuration, request.support, evaluation.com_xy, columns)
+        )
+    return QPProblem(request.hessian, gradient, blocks)
 
 
-def base_pattern(request: Request, key: tuple, shape: tuple[int, int]) -> np.ndarray:
-    """Possible nonzeros of the step QP's A: identity limit rows, collision rows over the joints."""
-    n_limit = request.robot.nq
-    n_base = key[0] - n_limit
-    pattern = np.ones(shape, dtype=bool)
-    pattern[:n_limit] = False
-    pattern[np.arange(n_limit), n_base + np.arange(n_limit)] = True
-    pattern[n_limit : n_limit + key[1], :n_base] = False
-    return pattern
-
-
-def soft_rows(request: Request, key: tuple, n_rows: int) -> np.ndarray:
-    """Rows relaxed by the elastic QP: collision and balance rows (limits and fixed frames stay hard)."""
-    soft = np.zeros(n_rows, dtype=bool)
-    start = request.robot.nq
-    soft[start : start + key[1]] = True
-    soft[n_rows - key[3] :] = True
-    return soft
-
-
-def workspace(request: Request, key: tuple, shape: tuple[int, int]) -> OSQPWorkspace:
-    """The persistent OSQP workspace of this robot and problem shape (exact or elastic)."""
-    per_robot = _WORKSPACES.setdefault(request.robot, {})
-    if key not in per_robot:
-        pattern = base_pattern(request, key, (shape[0] - (shape[1] - key[0]), key[0]))
-        P_pattern = np.eye(key[0], dtype=bool)
-        if key[-1] == "elastic":
-            P_pattern, pattern = elastic_pattern(pattern, soft_rows(request, key, pattern.shape[0]))
-        per_robot[key] = OSQPWorkspace(P_pattern, pattern)
-    return per_robot[key]
-
-
-def run_qp(request: Request, qp: QP, key: tuple) -> QPSolution:
-    if request.backend == "cvxpy":
-        return solve_cvxpy(qp)
-    if request.backend == "daqp":
-        per_robot = _WORKSPACES.setdefault(request.robot, {})
-        solver = per_robot.setdefault((*key, "daqp"), DAQPWorkspace(qp.shape))
-        return solver.solve(qp)
-    return workspace(request, key, qp.shape).solve(qp)
-
-
-def solve_step(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> tuple[QPSolution, QP]:
+def solve_step(
+    request: Request, evaluation: Evaluation, radius: float = MAX_STEP
+) -> tuple[QPResult, QPProblem]:
     """One SQP step: the linearised QP, or its l1 elastic relaxation when that is infeasible.
 
     From an infeasible iterate the linearised QP has the restoration objective (``build_qp``) and is
     usually feasible near the feasible set (until it first is not: ``Request.restore_exactly``); the
-    elastic QP reduces the violation as far as the hard rows allow, and the step's ``conflicts`` name the relaxed rows it could not satisfy
-    and the hard rows (joint limits, fixed frames) that hold it back.
+    elastic QP reduces the violation as far as the hard rows allow, and the step's ``conflicts`` name
+    the relaxed rows it could not satisfy and the hard rows (joint limits, fixed frames) that hold it back.
     """
-    qp, key = build_qp(request, evaluation, radius)
+    problem = build_qp(request, evaluation, radius)
+    cache = workspace_cache(request.robot)
     conflicts: tuple[str, ...] = ()
     if request.restore_exactly or not evaluation.violations:
-        solution = run_qp(request, qp, (*key, "exact"))
-        if solution.status == SOLVED:
-            return solution, qp
+        solution = solve(problem, request.backend, cache, certify=False)
+        if solution.status == Status.SOLVED:
+            return solution, problem
         conflicts = solution.conflicts
         request.restore_exactly = request.restore_exactly and not evaluation.violations
-    soft = soft_rows(request, key, qp.shape[0])
-    relaxed_qp = elastic(qp, soft, ELASTIC_PENALTY, ELASTIC_CURVATURE)
-    relaxed = run_qp(request, relaxed_qp, (*key, "elastic"))
-    if relaxed.status != SOLVED and request.backend == "osqp":
-        relaxed = solve_cvxpy(relaxed_qp)  # the interior-point reference is slower but never stalls
-    if relaxed.status != SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
-        conflicts = conflicts or workspace(request, (*key, "exact"), qp.shape).solve(qp).conflicts
-        return QPSolution(relaxed.x, relaxed.y, relaxed.status, relaxed.iterations, conflicts), qp
-    n = qp.shape[1]
-    step_solution = QPSolution(relaxed.x[:n], relaxed.y[: qp.shape[0]], SOLVED, relaxed.iterations)
-    soft_index = np.flatnonzero(soft)
-    stretched = [qp.row_names[row] for row in soft_index[relaxed.x[n:] > 1e-6]]
+    relaxed_problem = problem.elastic(ELASTIC_PENALTY, ELASTIC_CURVATURE)
+    relaxed = solve(relaxed_problem, request.backend, cache, certify=False)
+    if relaxed.status != Status.SOLVED and request.backend == "osqp":
+        relaxed = solve(relaxed_problem, "cvxpy")  # the interior-point reference is slower but never stalls
+    if relaxed.status != Status.SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
+        conflicts = conflicts or solve(problem, "osqp", cache).conflicts
+        return replace(relaxed, conflicts=conflicts), problem
+    n, m = problem.n, problem.m
+    x, y = relaxed.x[:n], relaxed.y[:m]
+    step = QPResult(x, Status.SOLVED, relaxed.iterations, problem.objective(x), problem.active(x, y), (), y)
+    stretched = relaxed_problem.stretched(relaxed.x)
     if stretched:
-        holding = [
-            name for name in active_rows(qp, step_solution) if not name.startswith(("collision", "balance"))
-        ]
-        step_solution.conflicts = tuple(dict.fromkeys(stretched + holding))
-    return step_solution, qp
-
-
-def active_rows(qp: QP, solution: QPSolution) -> tuple[str, ...]:
-    """Names of the rows at a bound with a nonzero multiplier (joint limits, pairs, frames, edges)."""
-    values = qp.A @ solution.x
-    at_bound = (np.abs(values - qp.lower) < 1e-6) | (np.abs(values - qp.upper) < 1e-6)
-    active = at_bound & (np.abs(solution.y) > 1e-9)
-    return tuple(
-        dict.fromkeys(qp.row_names[i] for i in np.flatnonzero(active) if qp.row_names[i] != "unused")
-    )
+        holding = [name for name in step.active if not name.startswith(("collision", "balance"))]
+        step.conflicts = tuple(dict.fromkeys(stretched + tuple(holding)))
+    return step, problem
 
 
 def violation(request: Request, evaluation: Evaluation) -> float:

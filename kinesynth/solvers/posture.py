@@ -20,12 +20,12 @@ import numpy as np
 import pinocchio as pin
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
+from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot
 from kinesynth.solvers.linearisation import (
     MAX_STEP,
     Evaluation,
     Request,
-    active_rows,
     actuated,
     base_of,
     evaluate,
@@ -35,8 +35,8 @@ from kinesynth.solvers.linearisation import (
     variable_columns,
     violation,
 )
-from kinesynth.solvers.qp import SOLVED, QPSolution
-from kinesynth.validation import check_names
+from kinesynth.solvers.qp import QPResult, Status
+from kinesynth.validation import check_array, check_names, check_posture
 
 #: The trust region is not shrunk below this (rad): the iteration ends there.
 MIN_STEP = 1e-3
@@ -54,10 +54,6 @@ CORRECTIONS = 3
 #: A feasible iterate is final when its step would gain less than this fraction of the objective.
 SETTLED = 1e-2
 
-STATUS_SOLVED = "solved"
-STATUS_INFEASIBLE = "infeasible"
-STATUS_MAX_ITERATIONS = "max_iterations"
-
 
 @dataclass(frozen=True)
 class PostureResult:
@@ -67,10 +63,12 @@ class PostureResult:
     request cannot be met; ``q`` is the closest verified feasible posture reached and ``conflicts``
     names the constraints that conflict) or "max_iterations" (``q`` is verified feasible but the
     iteration had not settled). ``violations`` lists what the *requested* posture violated.
+    ``min_distance`` and ``closest_pair`` are exact: the smallest signed distance over every active
+    collision pair at ``q`` (coal's narrow phase), and that pair.
     """
 
     q: np.ndarray
-    status: str
+    status: Status
     iterations: int
     min_distance: float
     closest_pair: tuple[str, str] | None
@@ -81,7 +79,7 @@ class PostureResult:
 
     @property
     def success(self) -> bool:
-        return self.status == STATUS_SOLVED
+        return self.status == Status.SOLVED
 
 
 # ---------------------------------------------------------------------------------------- the SQP
@@ -111,7 +109,7 @@ def result_from(
     requested: tuple[str, ...],
     conflicts: tuple[str, ...] = (),
 ) -> PostureResult:
-    distances = evaluation.distances
+    distances = exact_closest(request, evaluation)
     return PostureResult(
         q=actuated(request, evaluation.configuration).copy(),
         status=status,
@@ -135,41 +133,39 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
     evaluation = evaluate(request, start)
     requested = requested_violations(request, start, evaluation)
     if not evaluation.violations and np.array_equal(start, request.target):
-        return result_from(request, evaluation, STATUS_SOLVED, 0, (), requested)
+        return result_from(request, evaluation, Status.SOLVED, 0, (), requested)
     radius, active = MAX_STEP, ()
-    solution = QPSolution(np.zeros(0), np.zeros(0), SOLVED, 0)
+    solution = QPResult(np.zeros(0), Status.SOLVED, 0, 0.0, (), (), np.zeros(0))
     rejected_last = False
     for iteration in range(1, request.max_iterations + 1):
-        solution, qp = solve_step(request, evaluation, radius)
-        if solution.status != SOLVED:
+        solution, _ = solve_step(request, evaluation, radius)
+        if solution.status != Status.SOLVED:
             return infeasible(request, evaluation, solution, iteration, requested)
         feasible = not evaluation.violations
         length = np.abs(solution.x).max(initial=0.0)
         if feasible and (length < STEP_TOLERANCE or settled(request, evaluation, solution)):
-            return result_from(
-                request, evaluation, STATUS_SOLVED, iteration, active_rows(qp, solution), requested
-            )
+            return result_from(request, evaluation, Status.SOLVED, iteration, solution.active, requested)
         candidate = evaluate(
             request, step(request, evaluation.configuration, solution.x), reference=evaluation
         )
         if feasible and candidate.violations:
             candidate = corrected(request, candidate, radius)
         if accept(request, evaluation, candidate):
-            evaluation, active = candidate, active_rows(qp, solution)
+            evaluation, active = candidate, solution.active
             if length >= 0.99 * radius and not rejected_last:  # binding twice in a row: grow
                 radius = min(2 * radius, MAX_STEP)
             rejected_last = False
             continue
         if feasible and rejected_last:  # twice no better from a feasible iterate: it is as good as it gets
-            return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
+            return result_from(request, evaluation, Status.SOLVED, iteration, active, requested)
         radius, rejected_last = 0.5 * radius, True
         if feasible and radius < MIN_STEP:
-            return result_from(request, evaluation, STATUS_SOLVED, iteration, active, requested)
+            return result_from(request, evaluation, Status.SOLVED, iteration, active, requested)
         if not feasible and radius < MIN_RESTORATION_STEP:
             return infeasible(request, evaluation, solution, iteration, requested)
     if not evaluation.violations:
         return result_from(
-            request, evaluation, STATUS_MAX_ITERATIONS, request.max_iterations, active, requested
+            request, evaluation, Status.MAX_ITERATIONS, request.max_iterations, active, requested
         )
     return infeasible(request, evaluation, solution, request.max_iterations, requested)
 
@@ -180,7 +176,7 @@ def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluat
     set, each kept only while it lowers the violation."""
     for _ in range(CORRECTIONS):
         solution, _ = solve_step(request, candidate, radius)
-        if solution.status != SOLVED:
+        if solution.status != Status.SOLVED:
             return candidate
         next_candidate = evaluate(
             request, step(request, candidate.configuration, solution.x), reference=candidate
@@ -193,7 +189,7 @@ def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluat
     return candidate
 
 
-def settled(request: Request, evaluation: Evaluation, solution: QPSolution) -> bool:
+def settled(request: Request, evaluation: Evaluation, solution: QPResult) -> bool:
     """True when the step would lower the objective by less than a relative ``SETTLED`` of it."""
     current = objective(request, evaluation.configuration)
     q = actuated(request, evaluation.configuration) + solution.x[len(solution.x) - request.robot.nq :]
@@ -227,7 +223,7 @@ def requested_violations(request: Request, start: np.ndarray, evaluation: Evalua
 
 
 def infeasible(
-    request: Request, evaluation: Evaluation, solution: QPSolution, iteration: int, requested: tuple[str, ...]
+    request: Request, evaluation: Evaluation, solution: QPResult, iteration: int, requested: tuple[str, ...]
 ) -> PostureResult:
     """The SQP cannot go on: return the feasible iterate with status "infeasible", or raise."""
     conflicts = solution.conflicts or evaluation.violations or ("linearised QP could not be solved",)
@@ -237,7 +233,7 @@ def infeasible(
             f"(still violated: {', '.join(evaluation.violations)}); conflicting constraints: {', '.join(conflicts)}",
             conflicts,
         )
-    return result_from(request, evaluation, STATUS_INFEASIBLE, iteration, (), requested, conflicts)
+    return result_from(request, evaluation, Status.INFEASIBLE, iteration, (), requested, conflicts)
 
 
 # ------------------------------------------------------------------------------------- public API
@@ -251,7 +247,7 @@ def project_posture(
     start: np.ndarray | None = None,
     weights: np.ndarray | None = None,
     base_pose: np.ndarray | None = None,
-    backend: str = "osqp",
+    backend: str = "daqp",
     max_iterations: int = 50,
     balance_margin: float = 0.01,
     held_joints: Sequence[str] = (),
@@ -292,6 +288,25 @@ def project_posture(
     return sqp(request, robot.to_configuration(fallback, base_pose))
 
 
+def exact_closest(request: Request, evaluation: Evaluation) -> CollisionDistances:
+    """Distances at the evaluation whose closest pair is exact: the evaluation's own when its smallest
+    distance is an exact one, otherwise with the narrow phase run for every pair whose lower bound is
+    below the smallest exact distance (so that no pair can be closer than the one reported)."""
+    distances = evaluation.distances
+    exact = distances.distance[distances.exact]
+    best_exact = float(exact.min()) if len(exact) else np.inf
+    if not len(distances) or best_exact <= distances.distance[~distances.exact].min(initial=np.inf):
+        return distances
+    limit = best_exact + 1e-9 if len(exact) else None
+    robot = request.robot
+    return robot.collision_distances(
+        actuated(request, evaluation.configuration),
+        limit,
+        base_of(request, evaluation.configuration),
+        known_bounds=distances.distance,
+    )
+
+
 def held_mask(robot: Robot, held_joints: Sequence[str]) -> np.ndarray:
     """True at the actuated joints named in ``held_joints``."""
     names = check_names(held_joints, "held_joints", valid=robot.joint_names)
@@ -302,14 +317,14 @@ def held_mask(robot: Robot, held_joints: Sequence[str]) -> np.ndarray:
 
 def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object) -> PostureResult:
     """Project the edited posture ``q + delta``, starting (and holding fixed frames) at ``q``."""
-    q = robot.check_posture(q, "q")
-    delta = robot.check_posture(delta, "delta")
+    q = check_posture(q, robot.joint_names, "q", robot.name)
+    delta = check_posture(delta, robot.joint_names, "delta", robot.name)
+    if "start" in options:
+        raise InvalidInputError("apply_edit starts at q; start= is not one of its options")
     return project_posture(robot, q + delta, start=q, **options)
 
 
 def project_postures(robot: Robot, postures: np.ndarray, **options: object) -> list[PostureResult]:
     """Project each row of ``postures`` (P, n); the QP workspaces are shared across the batch."""
-    postures = np.asarray(postures, dtype=float)
-    if postures.ndim != 2 or postures.shape[1] != robot.nq:
-        raise InvalidInputError(f"postures must have shape (P, {robot.nq}), got {postures.shape}")
+    postures = check_array(postures, "postures", shape=(None, robot.nq), labels=robot.joint_names)
     return [project_posture(robot, q, **options) for q in postures]

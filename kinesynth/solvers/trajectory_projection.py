@@ -2,11 +2,12 @@
 
     minimise   ½ Σ_t ‖x_t − x_t^in‖²_W + ½ λ Σ_t ‖Δ²(x − x^in)_t‖² + ρ Σ s + ½ μ ‖s‖²
     subject to lower ≤ x_t ≤ upper,
-               |x_{t+1} − x_t| ≤ v_max (t_{t+1} − t_t)                (never faster than the input was),
+               |x_{t+1} − x_t| ≤ max(v_max (t_{t+1} − t_t), |x_{t+1}^in − x_t^in|)   (step bounds),
                d_k,t + n_k,tᵀ(J_p2 − J_p1)(x_t − x_t^k) + s_k,t ≥ margin   for pairs near at sample t,
 
 linearised at x^k and iterated (SQP) until every sample verifies against coal's true distances. The
-collision rows are elastic (slacks s ≥ 0, priced far above any motion) so that every QP is feasible;
+problem is stacked from the row families of :mod:`kinesynth.solvers.rows` and solved in the QP layer,
+segment by segment, through workspaces cached by pattern. The collision rows are elastic (slacks s ≥ 0, priced far above any motion) so that every QP is feasible;
 the verification, not the QP, decides. Smoothness acts on the correction x − x^in only, so a feasible
 input comes back unchanged. All matrices are banded over time: the cost grows linearly with the number
 of samples. The base of a floating-base robot is held at ``base_pose``.
@@ -14,46 +15,57 @@ of samples. The base of a floating-base robot is held at ``base_pose``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import weakref
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-import osqp
 import scipy.sparse as sp
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.model import Robot
-from kinesynth.solvers import linearisation, posture
-from kinesynth.solvers.qp import OSQP_SETTINGS
+from kinesynth.solvers import linearisation, posture, rows
+from kinesynth.solvers.qp import BACKENDS, QPProblem, RowBlock, Status, WorkspaceCache, solve
 from kinesynth.trajectory import Trajectory
-from kinesynth.validation import check_posture, check_vector
+from kinesynth.validation import (
+    check_choice,
+    check_count,
+    check_nonnegative,
+    check_posture,
+    check_vector,
+    describe,
+)
 
-#: Price (linear, quadratic) of one metre of collision-row violation in the elastic QP.
-SLACK_PRICE = (1e2, 1e4)
-#: The all-samples QP is large: a looser tolerance (polishing still refines the active set); the
-#: verification against true distances, not the QP's accuracy, decides feasibility.
-TRAJECTORY_SETTINGS = {**OSQP_SETTINGS, "eps_abs": 1e-5, "eps_rel": 1e-5}
 #: Samples within this many of a violating one are free in a step; the others stay as they are.
 WINDOW = 20
 #: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
 STILL = 1e-9
-STATUS_SOLVED = "solved"
+#: Segment QP workspaces per robot, by problem pattern (a segment's pattern recurs over SQP iterations).
+_WORKSPACES: weakref.WeakKeyDictionary[Robot, WorkspaceCache] = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
 class TrajectoryResult:
-    """What ``project_trajectory`` did: the verified trajectory and where the constraints bind."""
+    """What ``project_trajectory`` did: the verified trajectory and where the constraints bind.
+
+    ``min_distance`` (T,): per sample, a proven lower bound on the smallest distance between the active
+    collision pairs (m); exact for the samples whose closest pair is within the margin plus the
+    activation distance, a bound (sweep or bounding spheres) elsewhere. ``velocity_exceedance``: per
+    joint whose output moves faster than its velocity limit somewhere (possible only where the input
+    itself did: see :func:`project_trajectory`), the largest ratio of speed to limit.
+    """
 
     trajectory: Trajectory
-    status: str
+    status: Status
     iterations: int
     min_distance: np.ndarray
     worst_violations: tuple[str, ...]
     active_constraints: tuple[str, ...]
     changed_samples: int
+    velocity_exceedance: dict[str, float] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
-        return self.status == STATUS_SOLVED
+        return self.status == Status.SOLVED
 
 
 @dataclass
@@ -71,6 +83,8 @@ class Problem:
     original: np.ndarray
     #: Joints that keep their input positions (True where held); the QP moves only the others.
     held: np.ndarray
+    #: The QP backend of the segment QPs.
+    backend: str = "osqp"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -100,11 +114,17 @@ def make_problem(
     weights: np.ndarray | None,
     base_pose: np.ndarray | None,
     held: np.ndarray | None = None,
+    backend: str = "osqp",
 ) -> Problem:
+    """Check every argument and return the fixed part of the projection."""
+    if not isinstance(traj, Trajectory):
+        raise InvalidInputError(
+            f"traj must be a kinesynth Trajectory, got {type(traj).__name__} {describe(traj)}"
+        )
     if traj.n_samples < 2:
         raise InvalidInputError("project_trajectory needs a trajectory of at least 2 samples")
-    if not (np.isfinite(smoothness) and smoothness >= 0):
-        raise InvalidInputError(f"smoothness must be a finite weight >= 0, got {smoothness}")
+    smoothness = check_nonnegative(smoothness, "smoothness")
+    backend = check_choice(backend, "backend", tuple(BACKENDS))
     positions = traj.positions[:, joint_columns(robot, traj)]
     clipped = np.clip(positions, robot.lower, robot.upper)
     steps = np.abs(np.diff(clipped, axis=0))
@@ -117,11 +137,12 @@ def make_problem(
         traj.times.copy(),
         clipped,
         request.weights,
-        float(smoothness),
+        smoothness,
         np.maximum(allowed, steps),
         request,
         positions,
         np.zeros(robot.nq, dtype=bool) if held is None else held,
+        backend,
     )
 
 
@@ -197,23 +218,12 @@ def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples
     reach = problem.request.activation_distance
     for t in samples:
         evaluation = evaluations[t]
-        if isinstance(evaluation, Screened) and evaluation.bounds.min() < reach:
+        if isinstance(evaluation, Screened) and evaluation.bounds.min(initial=np.inf) < reach:
             evaluations[t] = full_evaluation(problem, positions[t], evaluation.bounds)
 
 
-def difference_matrix(samples: int, order: int) -> sp.csc_matrix:
-    """Finite differences over time (``order`` 1 or 2) of a (samples,) signal."""
-    return (
-        sp.diags([1.0, -1.0], [0, 1], shape=(samples - 1, samples))
-        if order == 1
-        else sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(samples - 2, samples))
-    )
-
-
-def collision_block(
-    problem: Problem, evaluations: list, samples: range
-) -> tuple[sp.csr_matrix, np.ndarray, list]:
-    """Stacked linearised collision rows of the ``samples`` (block diagonal over time)."""
+def collision_block(problem: Problem, evaluations: list, samples: range) -> RowBlock:
+    """Stacked linearised collision rows of the ``samples`` (block diagonal over time, soft)."""
     n = problem.shape[1]
     width = len(samples) * n
     columns = linearisation.variable_columns(problem.request)
@@ -222,16 +232,14 @@ def collision_block(
         # ``detailed`` ran first: a sample still screened has every pair beyond the activation distance.
         if isinstance(evaluations[t], Screened):
             continue
-        rows, lower, row_names = linearisation.collision_rows(
-            problem.request, evaluations[t], columns, linearisation.MAX_STEP
-        )
-        if len(rows):
-            blocks.append(rows)
+        block = linearisation.collision_rows(problem.request, evaluations[t], columns, linearisation.MAX_STEP)
+        if block.shape[0]:
+            blocks.append(block.A)
             offsets.append(i * n)
-            lowers.append(lower)
-            names += [f"sample {t}: {name}" for name in row_names]
+            lowers.append(block.lower)
+            names += [f"sample {t}: {name}" for name in block.names]
     if not blocks:
-        return sp.csr_matrix((0, width)), np.zeros(0), []
+        return RowBlock(sp.csr_matrix((0, width)), np.zeros(0), np.zeros(0), (), soft=True)
     # One sparse matrix from all the dense per-sample blocks, each placed at its sample's columns.
     row_index = np.concatenate([np.repeat(np.arange(len(b)), n) for b in blocks])
     row_index += np.repeat(np.cumsum([0] + [len(b) for b in blocks[:-1]]), [b.size for b in blocks])
@@ -243,7 +251,7 @@ def collision_block(
     matrix = sp.csr_matrix(
         (values[nonzero], (row_index[nonzero], col_index[nonzero])), shape=(len(names), width)
     )
-    return matrix, np.concatenate(lowers), names
+    return RowBlock(matrix, np.concatenate(lowers), np.inf, names, soft=True)
 
 
 def segments(flags: np.ndarray, window: int) -> list[range]:
@@ -255,14 +263,10 @@ def segments(flags: np.ndarray, window: int) -> list[range]:
 
 @dataclass(frozen=True)
 class SegmentQP:
-    """The sparse elastic QP of one segment in [δ (F·n), s (K)], over the segment's ``joints`` only."""
+    """The QP of one segment in δ (F·n), over the segment's ``joints`` only: closeness and smoothness
+    cost, joint limits, step bounds and (soft) collision rows, to be solved in its elastic form."""
 
-    P: sp.csc_matrix
-    q: np.ndarray
-    A: sp.csc_matrix
-    lower: np.ndarray
-    upper: np.ndarray
-    names: list[str]
+    problem: QPProblem
     joints: np.ndarray
 
 
@@ -272,7 +276,7 @@ def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, ex
     The objective, limits and velocity rows are separate per joint; only collision rows couple joints.
     A joint outside every collision row and with no correction yet sits at its optimum, zero
     correction (its input steps are within the velocity bounds, which are never tighter than them),
-    so it is left out of the QP.
+    so it is left out of the QP. Held joints never enter it.
     """
     used = np.zeros(problem.shape[1], dtype=bool)
     used[np.unique(C.indices % problem.shape[1])] = True
@@ -284,7 +288,7 @@ def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, ex
 def build_qp(
     problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range
 ) -> SegmentQP:
-    """The sparse elastic QP for the ``free`` samples around ``positions``.
+    """The sparse QP for the ``free`` samples around ``positions``, stacked from the row families.
 
     The samples just outside ``free`` stay fixed and enter the smoothness and velocity rows as
     constants, so that separate segments are independent problems.
@@ -294,71 +298,69 @@ def build_qp(
     extended = range(max(free.start - 1, 0), min(free.stop + 1, T))
     E, F = len(extended), len(free)
     detailed(problem, positions, evaluations, free)
-    C_all, c_lower, c_names = collision_block(problem, evaluations, free)
-    joints = segment_joints(problem, positions, C_all, extended)
+    collisions = collision_block(problem, evaluations, free)
+    joints = segment_joints(problem, positions, collisions.A, extended)
     n = len(joints)
-    C = C_all[:, (np.arange(F)[:, None] * n_all + joints).ravel()]
+    C = collisions.A[:, (np.arange(F)[:, None] * n_all + joints).ravel()]
     window = positions[extended.start : extended.stop][:, joints]
-    select = sp.kron(sp.eye(E, F, k=extended.start - free.start), sp.identity(n), format="csc")
-    second = sp.kron(difference_matrix(E, 2), sp.identity(n)) if E > 2 else sp.csc_matrix((0, E * n))
-    first = sp.kron(difference_matrix(E, 1), sp.identity(n), format="csc")
+    select = rows.sample_selection(E, F, extended.start - free.start, n)
     offset = (window - problem.reference[extended.start : extended.stop][:, joints]).ravel()
     closeness = sp.kron(sp.identity(F), sp.diags(problem.weights[joints]))
-    smooth = problem.smoothness * (select.T @ second.T @ second)
-    P_x = closeness + smooth @ select
-    q_x = closeness @ (select.T @ offset) + smooth @ offset
-    K = C.shape[0]
-    P = sp.block_diag([P_x, SLACK_PRICE[1] * sp.identity(K)], format="csc")
-    q = np.concatenate([q_x, np.full(K, SLACK_PRICE[0])])
-    velocity = first @ window.ravel()
-    bound = problem.step_bound[extended.start : extended.stop - 1][:, joints].ravel()
-    A = sp.vstack(
-        [
-            sp.hstack([sp.identity(F * n), sp.csr_matrix((F * n, K))]),
-            sp.hstack([first @ select, sp.csr_matrix((first.shape[0], K))]),
-            sp.hstack([C, sp.identity(K)]),
-            sp.hstack([sp.csr_matrix((K, F * n)), sp.identity(K)]),
-        ],
-        format="csc",
-    )
-    flat = positions[free.start : free.stop][:, joints].ravel()
-    to_lower = np.maximum(np.tile(robot.lower[joints], F) - flat, -radius)
-    to_upper = np.minimum(np.tile(robot.upper[joints], F) - flat, radius)
-    lower = np.concatenate([to_lower, -bound - velocity, c_lower, np.zeros(K)])
-    upper = np.concatenate([to_upper, bound - velocity, np.full(K, np.inf), np.full(K, np.inf)])
+    smooth_P, smooth_q = rows.smoothness_cost(offset, select, E, n, problem.smoothness)
     joint_names = [robot.joint_names[j] for j in joints]
-    names = (
-        [f"sample {t}: joint_limit:{j}" for t in free for j in joint_names]
-        + [f"sample {t}: velocity:{j}" for t in extended[:-1] for j in joint_names]
-        + c_names
+    flat = positions[free.start : free.stop][:, joints].ravel()
+    limits = rows.joint_limits(
+        flat,
+        np.tile(robot.lower[joints], F),
+        np.tile(robot.upper[joints], F),
+        [f"sample {t}: joint_limit:{j}" for t in free for j in joint_names],
+        radius=radius,
+        width=F * n,
+        sparse=True,
     )
-    return SegmentQP(P, q, A, lower, upper, names, joints)
+    velocity = rows.step_bounds(
+        window,
+        problem.step_bound[extended.start : extended.stop - 1][:, joints],
+        select,
+        [f"sample {t}: velocity:{j}" for t in extended[:-1] for j in joint_names],
+    )
+    collision_rows = RowBlock(C, collisions.lower, collisions.upper, collisions.names, soft=True)
+    qp = QPProblem(
+        closeness + smooth_P, closeness @ (select.T @ offset) + smooth_q, [limits, velocity, collision_rows]
+    )
+    return SegmentQP(qp, joints)
 
 
-def solve(
+def segment_cache(robot: Robot) -> WorkspaceCache:
+    """The segment QP workspaces of ``robot`` (reused when a segment's pattern recurs)."""
+    if robot not in _WORKSPACES:
+        _WORKSPACES[robot] = WorkspaceCache()
+    return _WORKSPACES[robot]
+
+
+def solve_step(
     problem: Problem, positions: np.ndarray, evaluations: list, radius: float, flags: np.ndarray
 ) -> tuple[np.ndarray, tuple[str, ...]]:
-    """One SQP step: the correction δ (T, n), solved segment by segment around the flagged samples,
-    and the names of the rows it leaves active."""
+    """One SQP step: the correction δ (T, n), solved segment by segment around the flagged samples
+    (each in its elastic form, collision rows relaxed), and the names of the rows it leaves active."""
     delta = np.zeros(problem.shape)
     active: list[str] = []
+    cache = segment_cache(problem.robot)
     for free in segments(flags, WINDOW):
-        qp = build_qp(problem, positions, evaluations, radius, free)
-        if not len(qp.joints):
+        segment = build_qp(problem, positions, evaluations, radius, free)
+        if not len(segment.joints):
             continue
-        solver = osqp.OSQP()
-        solver.setup(
-            P=sp.triu(qp.P, format="csc"), q=qp.q, A=qp.A, l=qp.lower, u=qp.upper, **TRAJECTORY_SETTINGS
-        )
-        result = solver.solve(raise_error=False)
-        if result.info.status_val not in (1, 2):
-            raise InfeasibleError(f"the trajectory QP could not be solved: OSQP says {result.info.status}")
-        correction = result.x[: len(free) * len(qp.joints)].reshape(len(free), -1)
-        delta[free.start : free.stop, qp.joints] = correction
-        m = len(qp.names)
-        values = (qp.A @ result.x)[:m]
-        binding = (np.abs(values - qp.lower[:m]) < 1e-6) | (np.abs(values - qp.upper[:m]) < 1e-6)
-        active += [qp.names[i] for i in np.flatnonzero(binding & (np.abs(result.y[:m]) > 1e-9))]
+        relaxed = segment.problem.elastic(linearisation.ELASTIC_PENALTY, linearisation.ELASTIC_CURVATURE)
+        result = solve(relaxed, problem.backend, cache)
+        if result.status != Status.SOLVED:
+            raise InfeasibleError(
+                f"the trajectory QP of samples {free.start}-{free.stop - 1} could not be solved "
+                f"({problem.backend}: {result.status}); conflicting rows: {', '.join(result.conflicts[:6]) or 'unknown'}",
+                result.conflicts,
+            )
+        correction = result.x[: len(free) * len(segment.joints)].reshape(len(free), -1)
+        delta[free.start : free.stop, segment.joints] = correction
+        active += [name for name in result.active if not name.startswith("slack:")]
     return delta, tuple(active)
 
 
@@ -397,7 +399,7 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
     iteration, radius = 0, linearisation.MAX_STEP
     while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
         iteration += 1
-        delta, step_active = solve(
+        delta, step_active = solve_step(
             problem, positions, evaluations, radius, sample_flags(problem, positions, evaluations)
         )
         moved = np.abs(delta).max(axis=1) > STILL
@@ -445,15 +447,25 @@ def project_trajectory(
     weights: np.ndarray | None = None,
     base_pose: np.ndarray | None = None,
     max_iterations: int = 30,
+    backend: str = "osqp",
 ) -> TrajectoryResult:
-    """Closest trajectory to ``traj`` (same times) within limits, velocity bounds and collision margins.
+    """Closest trajectory to ``traj`` (same times) within limits, step bounds and collision margins.
 
-    One sparse QP over all samples, iterated; when that stalls (deep penetrations, faces sliding on
-    faces), each sample is projected in turn from the previous one. Every returned sample is verified
-    against the true limits, the velocity bounds and coal's distances; ``InfeasibleError`` (naming the
-    samples and constraints still violated) when neither reaches that.
+    One sparse QP over all samples (``backend``: "osqp" by default, "daqp" or "cvxpy"), iterated; when
+    that stalls (deep penetrations, faces sliding on faces), each sample is projected in turn from the
+    previous one. What is enforced and verified on every returned sample: the joint limits, coal's
+    distances (every active pair at least ``margin``, capped at the pair's clearance in the robot's
+    named postures), and between consecutive samples a step bound per joint of
+    max(v_max Δt, the input's own step after clipping to the limits): the output is never faster than
+    the velocity limit *or* than the input, whichever is larger. Where the input itself exceeds a
+    velocity limit, the output may too; ``velocity_exceedance`` then names those joints and their
+    largest speed-to-limit ratio (time the output with ``time_parameterize`` to meet the limits).
+    Accelerations are not bounded. ``InfeasibleError`` (naming the samples and constraints still
+    violated) when neither the QP nor the fallback reaches all of that.
     """
-    return solve_problem(make_problem(robot, traj, margin, smoothness, weights, base_pose), max_iterations)
+    max_iterations = check_count(max_iterations, "max_iterations", maximum=linearisation.MAX_ITERATIONS_CAP)
+    problem = make_problem(robot, traj, margin, smoothness, weights, base_pose, backend=backend)
+    return solve_problem(problem, max_iterations)
 
 
 def project_motion(
@@ -466,6 +478,7 @@ def project_motion(
     weights: np.ndarray | None = None,
     base_pose: np.ndarray | None = None,
     max_iterations: int = 30,
+    backend: str = "osqp",
 ) -> TrajectoryResult:
     """Project ``motion``, which may name only some of the robot's joints, with every other joint held.
 
@@ -490,7 +503,8 @@ def project_motion(
         full_weights = np.ones(robot.nq)
         full_weights[columns] = check_vector(weights, "weights", len(columns), motion.joint_names)
     full = Trajectory(motion.times, positions, robot.joint_names)
-    problem = make_problem(robot, full, margin, smoothness, full_weights, base_pose, held)
+    max_iterations = check_count(max_iterations, "max_iterations", maximum=linearisation.MAX_ITERATIONS_CAP)
+    problem = make_problem(robot, full, margin, smoothness, full_weights, base_pose, held, backend)
     result = solve_problem(problem, max_iterations)
     return replace(result, trajectory=result.trajectory.select(motion.joint_names))
 
@@ -528,15 +542,25 @@ def solve_problem(problem: Problem, max_iterations: int) -> TrajectoryResult:
     changed = int((np.abs(positions - problem.original).max(axis=1) > STILL).sum())
     return TrajectoryResult(
         trajectory=output,
-        status=STATUS_SOLVED,
+        status=Status.SOLVED,
         iterations=iteration,
         min_distance=np.array(
             [
-                lower_bounds(e).min() if isinstance(e, Screened) else e.distances.min_distance
+                lower_bounds(e).min(initial=np.inf) if isinstance(e, Screened) else e.distances.min_distance
                 for e in evaluations
             ]
         ),
         worst_violations=(),
         active_constraints=active,
         changed_samples=changed,
+        velocity_exceedance=velocity_exceedance(robot, problem.times, positions),
     )
+
+
+def velocity_exceedance(robot: Robot, times: np.ndarray, positions: np.ndarray) -> dict[str, float]:
+    """Per joint that steps faster than its velocity limit somewhere, the largest speed-to-limit ratio."""
+    speed = np.abs(np.diff(positions, axis=0)) / np.diff(times)[:, None]
+    limit = np.asarray(robot.velocity_limit, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(limit > 0, speed / limit, np.where(speed > 0, np.inf, 0.0)).max(axis=0, initial=0.0)
+    return {robot.joint_names[j]: float(ratio[j]) for j in np.flatnonzero(ratio > 1.0 + 1e-9)}

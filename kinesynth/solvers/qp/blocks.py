@@ -1,0 +1,140 @@
+"""Named row blocks: ``lower ≤ A x ≤ upper`` with one name a row, dense or sparse.
+
+A block's *pattern* (the positions where A may be nonzero) is what a persistent solver workspace is set
+up for; it is the block's own, so the workspace key of a problem is derived from its blocks' shapes and
+patterns, never from where a caller put them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from kinesynth.errors import InvalidInputError
+
+Matrix = np.ndarray | sp.spmatrix | sp.sparray
+
+
+def expand_names(names: str | Sequence[str], rows: int) -> tuple[str, ...]:
+    """One name a row: a sequence of ``rows`` names, or one family name expanded to ``name[i]``."""
+    if isinstance(names, str):
+        return tuple(f"{names}[{i}]" for i in range(rows))
+    out = tuple(names)
+    if len(out) != rows:
+        raise InvalidInputError(f"a row block of {rows} rows needs {rows} names, got {len(out)}")
+    return out
+
+
+def pattern_digest(*arrays: np.ndarray) -> bytes:
+    """A short digest of index or mask arrays (part of a workspace key)."""
+    digest = hashlib.blake2b(digest_size=16)
+    for array in arrays:
+        digest.update(np.ascontiguousarray(array).view(np.uint8))
+        digest.update(b"|")
+    return digest.digest()
+
+
+@dataclass(frozen=True)
+class RowBlock:
+    """Rows ``lower ≤ A x ≤ upper`` (±inf allowed), named; ``soft`` rows are relaxed by the elastic QP.
+
+    ``A`` is a dense ndarray or a scipy.sparse matrix (m, n). For a dense ``A``, ``pattern`` (a boolean
+    (m, n) mask, default all True) says where its entries may be nonzero on any call with this shape;
+    a sparse ``A``'s pattern is its stored structure (explicit zeros included).
+    """
+
+    A: Matrix
+    lower: np.ndarray
+    upper: np.ndarray
+    names: tuple[str, ...]
+    soft: bool = False
+    pattern: np.ndarray | None = None
+    _key: bytes | None = field(default=None, repr=False, compare=False)
+
+    def __init__(
+        self,
+        A: Matrix,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        names: str | Sequence[str],
+        soft: bool = False,
+        pattern: np.ndarray | None = None,
+    ) -> None:
+        matrix = A.tocsr() if sp.issparse(A) else np.asarray(A, dtype=float)
+        if matrix.ndim != 2:
+            raise InvalidInputError(f"a row block's A must be 2-D, got shape {matrix.shape}")
+        m = matrix.shape[0]
+        low = np.broadcast_to(np.asarray(lower, dtype=float), (m,))
+        up = np.broadcast_to(np.asarray(upper, dtype=float), (m,))
+        if pattern is not None and (sp.issparse(matrix) or np.shape(pattern) != matrix.shape):
+            raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
+        object.__setattr__(self, "A", matrix)
+        object.__setattr__(self, "lower", low)
+        object.__setattr__(self, "upper", up)
+        object.__setattr__(self, "names", expand_names(names, m))
+        object.__setattr__(self, "soft", bool(soft))
+        object.__setattr__(self, "pattern", None if pattern is None else np.asarray(pattern, dtype=bool))
+        object.__setattr__(self, "_key", None)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.A.shape
+
+    @property
+    def sparse(self) -> bool:
+        return sp.issparse(self.A)
+
+    def mask(self) -> np.ndarray:
+        """The dense pattern as a boolean (m, n) array (all True when none was given)."""
+        if self.sparse:
+            return self.A.toarray() != 0 if self.A.nnz else np.zeros(self.shape, dtype=bool)
+        return np.ones(self.shape, dtype=bool) if self.pattern is None else self.pattern
+
+    def key(self) -> tuple:
+        """This block's part of a workspace key: its shape, softness and pattern."""
+        if self._key is None:
+            if self.sparse:
+                digest = pattern_digest(self.A.indptr, self.A.indices)
+            elif self.pattern is None:
+                digest = b"dense"
+            else:
+                digest = pattern_digest(np.packbits(self.pattern))
+            object.__setattr__(self, "_key", digest)
+        return (self.shape, self.soft, self._key)
+
+    def padded(self, rows: int, name: str = "unused", row_pattern: np.ndarray | None = None) -> RowBlock:
+        """This block with zero rows (bounds ±inf, named ``name``) appended up to ``rows``: a shape that
+        changes less often, so that workspaces and warm starts carry over between calls. ``row_pattern``
+        (n,) is where the appended rows may be nonzero on later calls (default everywhere)."""
+        m, n = self.shape
+        extra = rows - m
+        if extra < 0:
+            raise InvalidInputError(f"cannot pad a block of {m} rows to {rows}")
+        if not extra or self.sparse:
+            return self if not extra else self.stacked_with_zero_rows(extra, name)
+        pattern = None
+        if self.pattern is not None or row_pattern is not None:
+            row = np.ones(n, dtype=bool) if row_pattern is None else np.asarray(row_pattern, dtype=bool)
+            pattern = np.vstack([self.mask(), np.broadcast_to(row, (extra, n))])
+        return RowBlock(
+            np.vstack([self.A, np.zeros((extra, n))]),
+            np.concatenate([self.lower, np.full(extra, -np.inf)]),
+            np.concatenate([self.upper, np.full(extra, np.inf)]),
+            self.names + (name,) * extra,
+            self.soft,
+            pattern,
+        )
+
+    def stacked_with_zero_rows(self, extra: int, name: str) -> RowBlock:
+        """A sparse block with ``extra`` empty rows appended."""
+        return RowBlock(
+            sp.vstack([self.A, sp.csr_matrix((extra, self.shape[1]))], format="csr"),
+            np.concatenate([self.lower, np.full(extra, -np.inf)]),
+            np.concatenate([self.upper, np.full(extra, np.inf)]),
+            self.names + (name,) * extra,
+            self.soft,
+        )

@@ -1,0 +1,222 @@
+"""A QP made of named row blocks: min ½xᵀPx + qᵀx  s.t.  lower ≤ A x ≤ upper, and its elastic relaxation.
+
+The blocks are stacked in the order given; each row keeps its block's name for it, so that active
+constraints and the rows of an infeasibility certificate are reported by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from kinesynth.errors import InvalidInputError
+from kinesynth.solvers.qp.blocks import Matrix, RowBlock, pattern_digest
+
+#: A row is at a bound when within this of it (in the row's unit) ...
+BOUND_TOLERANCE = 1e-6
+#: ... and active when, in addition, its multiplier exceeds this.
+MULTIPLIER_TOLERANCE = 1e-9
+
+
+class QPProblem:
+    """``min ½xᵀPx + qᵀx`` subject to the stacked ``blocks``; ``P`` dense or sparse (n, n).
+
+    ``relaxed`` and ``primal`` are set by :meth:`elastic`: the names of the rows given slacks (in slack
+    order) and the number of variables before the slacks.
+    """
+
+    def __init__(
+        self,
+        P: Matrix,
+        q: np.ndarray,
+        blocks: Sequence[RowBlock],
+        *,
+        relaxed: tuple[str, ...] = (),
+        primal: int | None = None,
+    ) -> None:
+        self.P = P.tocsc() if sp.issparse(P) else np.asarray(P, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.blocks = tuple(blocks)
+        n = self.q.shape[0]
+        if self.P.shape != (n, n):
+            raise InvalidInputError(f"P must be ({n}, {n}) for {n} variables, got {self.P.shape}")
+        for block in self.blocks:
+            if block.shape[1] != n:
+                raise InvalidInputError(
+                    f"row block {block.names[:1]} has {block.shape[1]} columns; the problem has {n} variables"
+                )
+        self.relaxed = relaxed
+        self.primal = n if primal is None else primal
+
+    # ------------------------------------------------------------------------------ stacked data
+    @property
+    def n(self) -> int:
+        return self.q.shape[0]
+
+    @property
+    def m(self) -> int:
+        return sum(block.shape[0] for block in self.blocks)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.m, self.n
+
+    @property
+    def sparse(self) -> bool:
+        """Whether any block (or P) is sparse: the stacked A is then a CSC matrix."""
+        return sp.issparse(self.P) or any(block.sparse for block in self.blocks)
+
+    @cached_property
+    def A(self) -> Matrix:
+        """The stacked constraint matrix: dense, or CSC with every pattern entry stored."""
+        if not self.sparse:
+            return np.vstack([b.A for b in self.blocks]) if self.blocks else np.zeros((0, self.n))
+        parts = [b.A if b.sparse else dense_as_sparse(b.A, b.mask()) for b in self.blocks]
+        matrix = sp.vstack(parts, format="csc") if parts else sp.csc_matrix((0, self.n))
+        return canonical(matrix)
+
+    @cached_property
+    def A_mask(self) -> np.ndarray:
+        """Where the dense stacked A may be nonzero (dense problems)."""
+        return np.vstack([b.mask() for b in self.blocks]) if self.blocks else np.zeros((0, self.n), bool)
+
+    @cached_property
+    def lower(self) -> np.ndarray:
+        return np.concatenate([b.lower for b in self.blocks]) if self.blocks else np.zeros(0)
+
+    @cached_property
+    def upper(self) -> np.ndarray:
+        return np.concatenate([b.upper for b in self.blocks]) if self.blocks else np.zeros(0)
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for b in self.blocks for name in b.names)
+
+    @cached_property
+    def soft(self) -> np.ndarray:
+        """True at the rows of soft blocks."""
+        return (
+            np.concatenate([np.full(b.shape[0], b.soft) for b in self.blocks])
+            if self.blocks
+            else np.zeros(0, bool)
+        )
+
+    @cached_property
+    def P_upper(self) -> Matrix:
+        """The upper triangle of P (what OSQP reads): CSC with its pattern stored, or dense."""
+        if sp.issparse(self.P):
+            return canonical(sp.triu(self.P, format="csc"))
+        return np.triu(self.P)
+
+    @cached_property
+    def P_mask(self) -> np.ndarray:
+        """Where a dense P's upper triangle may be nonzero: its nonzeros and the diagonal."""
+        return np.triu(self.P != 0) | np.eye(self.n, dtype=bool)
+
+    def key(self) -> tuple:
+        """A workspace key: the blocks' shapes, softness and patterns, and P's pattern."""
+        if sp.issparse(self.P):
+            p_key = pattern_digest(self.P_upper.indptr, self.P_upper.indices)
+        else:
+            p_key = pattern_digest(np.packbits(self.P_mask))
+        form = "elastic" if self.primal != self.n else "exact"
+        return (form, self.n, p_key, self.sparse, tuple(block.key() for block in self.blocks))
+
+    # ------------------------------------------------------------------------------ evaluation
+    def objective(self, x: np.ndarray) -> float:
+        return float(0.5 * x @ (self.P @ x) + self.q @ x)
+
+    def active(self, x: np.ndarray, y: np.ndarray) -> tuple[str, ...]:
+        """Names of the rows at a bound with a nonzero multiplier, each once, in row order."""
+        if not self.m:
+            return ()
+        values = self.A @ x
+        at_bound = (np.abs(values - self.lower) < BOUND_TOLERANCE) | (
+            np.abs(values - self.upper) < BOUND_TOLERANCE
+        )
+        rows = np.flatnonzero(at_bound & (np.abs(y) > MULTIPLIER_TOLERANCE))
+        return tuple(dict.fromkeys(self.names[i] for i in rows))
+
+    def certificate_rows(self, certificate: np.ndarray, relative: float = 1e-6) -> tuple[str, ...]:
+        """Names of the rows a Farkas certificate of primal infeasibility puts weight on."""
+        certificate = np.asarray(certificate, dtype=float)
+        scale = np.abs(certificate).max(initial=0.0)
+        if certificate.shape != (self.m,) or not np.isfinite(scale) or scale == 0.0:
+            return ()
+        return tuple(
+            dict.fromkeys(self.names[i] for i in np.flatnonzero(np.abs(certificate) > relative * scale))
+        )
+
+    def stretched(self, x: np.ndarray, tolerance: float = 1e-6) -> tuple[str, ...]:
+        """For an elastic problem's solution: the relaxed rows whose slack is used."""
+        slack = x[self.primal : self.primal + len(self.relaxed)]
+        return tuple(dict.fromkeys(self.relaxed[i] for i in np.flatnonzero(slack > tolerance)))
+
+    # ------------------------------------------------------------------------------ relaxation
+    def elastic(self, penalty: float, curvature: float) -> QPProblem:
+        """The elastic relaxation: each soft row gets a slack s ≥ 0 priced ``penalty``·s + ½``curvature``·s²
+        (the quadratic part keeps ADMM well conditioned).
+
+        Variables become [x, s]; a soft row l ≤ a·x becomes l ≤ a·x + s and a·x ≤ u becomes a·x − s ≤ u
+        (a soft row must be one-sided). The relaxation is feasible whenever the hard rows are.
+        """
+        soft_rows = np.flatnonzero(self.soft)
+        k, n = len(soft_rows), self.n
+        two_sided = np.isfinite(self.lower[soft_rows]) & np.isfinite(self.upper[soft_rows])
+        if np.any(two_sided):
+            raise InvalidInputError(f"soft row {self.names[soft_rows[two_sided][0]]!r} must be one-sided")
+        sign = np.where(np.isfinite(self.lower[soft_rows]), 1.0, -1.0)
+        blocks, used = [], 0
+        for block in self.blocks:
+            m = block.shape[0] if block.soft else 0
+            blocks.append(widened(block, k, used, sign[used : used + m]))
+            used += m
+        slack_names = tuple(f"slack:{self.names[i]}" for i in soft_rows)
+        if self.sparse:
+            identity = sp.hstack([sp.csr_matrix((k, n)), sp.identity(k, format="csr")], format="csr")
+            blocks.append(RowBlock(identity, 0.0, np.inf, slack_names))
+        else:
+            identity = np.hstack([np.zeros((k, n)), np.eye(k)])
+            blocks.append(RowBlock(identity, 0.0, np.inf, slack_names, pattern=identity != 0))
+        if sp.issparse(self.P):
+            P = sp.block_diag([self.P, curvature * sp.identity(k)], format="csc")
+        else:
+            P = np.zeros((n + k, n + k))
+            P[:n, :n] = self.P
+            P[n + np.arange(k), n + np.arange(k)] = curvature
+        q = np.concatenate([self.q, np.full(k, float(penalty))])
+        return QPProblem(P, q, blocks, relaxed=tuple(self.names[i] for i in soft_rows), primal=n)
+
+
+def widened(block: RowBlock, k: int, first: int, signs: np.ndarray) -> RowBlock:
+    """``block`` over [x, s] (``k`` slacks): its rows' slack coefficients ``signs`` sit at slacks
+    ``first``, ``first + 1``, ... (none for a hard block)."""
+    m = block.shape[0]
+    rows, columns = np.arange(len(signs)), first + np.arange(len(signs))
+    if block.sparse:
+        coupling = sp.csr_matrix((signs, (rows, columns)), shape=(m, k))
+        A = sp.hstack([block.A, coupling], format="csr")
+        return RowBlock(A, block.lower, block.upper, block.names, block.soft)
+    coupling = np.zeros((m, k))
+    coupling[rows, columns] = signs
+    pattern = np.hstack([block.mask(), coupling != 0]) if (block.pattern is not None or k) else None
+    return RowBlock(
+        np.hstack([block.A, coupling]), block.lower, block.upper, block.names, block.soft, pattern
+    )
+
+
+def dense_as_sparse(A: np.ndarray, mask: np.ndarray) -> sp.csr_matrix:
+    """A dense block as a sparse matrix storing every entry of ``mask`` (zeros included)."""
+    rows, columns = np.nonzero(mask)
+    return sp.csr_matrix((A[rows, columns], (rows, columns)), shape=A.shape)
+
+
+def canonical(matrix: sp.spmatrix) -> sp.csc_matrix:
+    """CSC with sorted indices and no duplicates, explicit zeros kept (a stable pattern for OSQP)."""
+    out = sp.csc_matrix(matrix)
+    out.sum_duplicates()
+    out.sort_indices()
+    return out
