@@ -57,11 +57,12 @@ def test_random_requests_come_back_feasible(name: str, count: int) -> None:
     assert moved > count // 3  # the set does contain infeasible requests
 
 
+@pytest.mark.parametrize("backend", ["daqp", "osqp"])
 @pytest.mark.parametrize("name", ["isac_arm", "talos"])
-def test_daqp_backend_returns_feasible_postures(name: str) -> None:
+def test_each_backend_returns_feasible_postures(name: str, backend: str) -> None:
     robot = ks.load_robot(name)
     for q in random_requests(robot, 30, seed=13):
-        result = ks.project_posture(robot, q, margin=MARGIN, backend="daqp")
+        result = ks.project_posture(robot, q, margin=MARGIN, backend=backend)
         assert_feasible(robot, result)
 
 

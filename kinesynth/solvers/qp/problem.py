@@ -106,9 +106,9 @@ class QPProblem:
 
     @cached_property
     def P_upper(self) -> Matrix:
-        """The upper triangle of P (what OSQP reads): CSC with its pattern stored, or dense."""
-        if sp.issparse(self.P):
-            return canonical(sp.triu(self.P, format="csc"))
+        """The upper triangle of P (what OSQP reads): CSC with its pattern stored (sparse problems), or dense."""
+        if self.sparse:
+            return canonical(sp.triu(sp.csc_matrix(self.P), format="csc"))
         return np.triu(self.P)
 
     @cached_property
@@ -118,7 +118,7 @@ class QPProblem:
 
     def key(self) -> tuple:
         """A workspace key: the blocks' shapes, softness and patterns, and P's pattern."""
-        if sp.issparse(self.P):
+        if self.sparse:
             p_key = pattern_digest(self.P_upper.indptr, self.P_upper.indices)
         else:
             p_key = pattern_digest(np.packbits(self.P_mask))
