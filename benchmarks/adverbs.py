@@ -45,6 +45,7 @@ from scipy.interpolate import RBFInterpolator
 import kinesynth as ks
 from kinesynth.errors import KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.kernels import RadialBasisRegressor
 from kinesynth.synthesis.segmentation import ChainKinematics, align, segment
 from kinesynth.synthesis.verbs import Verb
 from kinesynth.trajectory import uniform_times
@@ -142,8 +143,8 @@ def encoding(verb: Verb) -> Callable[[], object]:
     """Our encoding alone (eq. 8-12 for every time index at once), on the aligned examples."""
     durations = np.log(np.diff(np.array([verb.report.keytimes[i] for i in verb.report.kept]), axis=1))
     rhs = np.concatenate([verb.aligned_examples.reshape(verb.num_examples, -1), durations], axis=1)
-    kept = list(verb.report.kept)
-    return lambda: Verb._fit_augmented(verb.kernel, verb.points, verb.widths, rhs, 0.0, kept)
+    adverbs = verb.example_adverbs
+    return lambda: RadialBasisRegressor(kernel=verb.kernel, mode="augmented").fit(adverbs, rhs)
 
 
 def reach_examples(robot: ks.Robot, resample: int | None) -> tuple[list[ks.Trajectory], np.ndarray]:

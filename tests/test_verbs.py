@@ -5,7 +5,6 @@ Examples come from the simulated teacher (kinesynth.synthesis.demonstrations) on
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import warnings
 
@@ -13,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import RBFInterpolator
 
-from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
-from kinesynth.synthesis import verbs as verbs_module
+from kinesynth.errors import InvalidInputError, KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.kernels import KERNELS, kernel_values
 from kinesynth.synthesis.segmentation import (
     ChainKinematics,
     SegmentationSettings,
@@ -23,19 +22,8 @@ from kinesynth.synthesis.segmentation import (
     keytime_grid,
     segment,
 )
-from kinesynth.synthesis.verbs import KERNELS, Verb, VerbFileError, kernel_values
+from kinesynth.synthesis.verbs import Verb, VerbFileError
 from kinesynth.trajectory import Trajectory
-
-
-def _has(module: str) -> bool:
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ModuleNotFoundError:
-        return False
-
-
-HAS_TRAJECTORY_PROJECTION = _has("kinesynth.solvers.trajectory_projection")
-HAS_POSTURE_PROJECTION = _has("kinesynth.solvers.posture")
 
 
 @pytest.fixture(scope="module")
@@ -388,15 +376,6 @@ def test_load_rejects_other_files(tmp_path) -> None:
 
 
 # ----------------------------------------------------------------------------------------- projection
-def test_project_without_a_projection_says_so(teacher: Demonstrator, reach, monkeypatch) -> None:
-    """As when neither kinesynth.solvers.trajectory_projection nor kinesynth.solvers.posture is installed."""
-    examples, adverbs = reach
-    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    monkeypatch.setattr(verbs_module, "_optional_attr", lambda module, name: None)
-    with pytest.raises(KinesynthError, match=r"projection is unavailable.*project=False"):
-        verb.generate(adverbs.mean(axis=0), 100.0)
-
-
 def infeasible_query(adverbs: np.ndarray) -> np.ndarray:
     return adverbs[2] + np.array([0.0, 0.3, 0.0])  # 0.3 m above the highest example: out of the limits
 
@@ -409,29 +388,9 @@ def check_feasible(robot, raw: Trajectory, motion: Trajectory) -> None:
     assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
 
 
-@pytest.mark.skipif(not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory_projection not available yet")
 def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", KinesynthWarning)
-        raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)
-        motion = verb.generate(infeasible_query(adverbs), 20.0, project=True)
-    check_feasible(teacher.robot, raw, motion)
-
-
-@pytest.mark.skipif(not HAS_POSTURE_PROJECTION, reason="kinesynth.solvers.posture not available yet")
-def test_posture_projection_per_sample_without_trajectory_projection(
-    teacher: Demonstrator, reach, monkeypatch
-) -> None:
-    examples, adverbs = reach
-    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    real = verbs_module._optional_attr
-    monkeypatch.setattr(
-        verbs_module,
-        "_optional_attr",
-        lambda module, name: None if module.endswith(".trajectory") else real(module, name),
-    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", KinesynthWarning)
         raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)

@@ -12,12 +12,9 @@ Encoding (``Verb.fit``)
     2. Alignment: each kept example is resampled piecewise-linearly so its keytimes land on the
        indices of eq. (1); ``num_points`` is the thesis' NumPoints.
     3. Per time index ``tt`` the aligned postures of the E kept examples form ``B[tt]`` (E x NumDOF).
-       ``mode="thesis"``: linear least squares ``A x[tt] = B[tt]`` with ``A = [1, adverbs]`` (eq. 8-9),
-       residual ``B̄[tt] = B[tt] - A x[tt]`` (eq. 10), radial basis coefficients ``r[tt] = D⁻¹ B̄[tt]``
-       (eq. 11-12). ``mode="augmented"``: the RBF and the linear polynomial solved together (SciPy's
-       ``RBFInterpolator`` with ``degree=1``; ``smoothing`` > 0 relaxes interpolation for noisy
-       examples). All time indices and joints are one right-hand side: ``B`` is E x (NumPoints *
-       NumDOF), so each step is a single solve, never a loop over samples.
+       All time indices, joints and segment durations are one right-hand side ``B`` (E x C): the
+       :class:`~kinesynth.synthesis.kernels.RadialBasisRegressor` fits eq. (8) and eq. (11-12)
+       (``mode="thesis"``) or the augmented system (``mode="augmented"``) once for all of them.
     4. The keytime instants are encoded the same way (as the logarithms of the segment durations,
        so interpolated durations stay positive): the timing of a generated motion follows its adverbs.
 
@@ -25,52 +22,33 @@ Generation (``verb.generate``)
     Eq. (15), ``B[tt] = D r[tt] + A a[tt]``, for every ``tt`` at once (one matrix product), then the
     timing is restored from the interpolated keytime instants and the motion resampled at
     ``rate_hz`` by point-wise linear interpolation ("Resampling of the new motion"). Adverbs outside
-    the convex hull of the kept examples raise a ``KinesynthWarning`` that says how far outside they
-    are. With ``project=True`` the motion is made feasible (joint limits, collisions) by the
-    trajectory projection of :mod:`kinesynth.solvers`.
+    the convex hull of the kept examples (:mod:`kinesynth.synthesis.hull`) raise a
+    ``KinesynthWarning`` that says how far outside they are. With ``project=True`` the motion is made
+    feasible (joint limits, collisions) by the trajectory projection of :mod:`kinesynth.solvers`.
 
-Adverb scaling
-    The adverbs are centred on the kept examples' mean and, with ``scale="range"`` (the default),
-    divided by each adverb's spread over the kept examples, so that adverbs in different units
-    (metres and radians) weigh alike in the RBF distances. Least squares is unaffected when it is
-    well posed; with fewer examples than adverbs + 1 the minimum-norm solution is taken, and
-    centring makes it the examples' mean motion instead of a motion scaled by the adverb values.
-    ``scale="none"`` keeps the raw values (centred), as the thesis did.
+Adverb scaling and kernels: see :mod:`kinesynth.synthesis.kernels` (``scale=``, ``kernel=``,
+``width=``, ``smoothing=``). With fewer examples than adverbs + 1 the thesis mode takes the
+minimum-norm least-squares solution; centring makes it the examples' mean motion.
 
-Kernels (``kernel=``), functions of the distance ``d`` between scaled adverb points
-    ``"gaussian"``: ``exp(-(d / w)^2)``. The thesis prints ``e^{d/α}`` with α = 1000 (adverbs in
-    inches and degrees); the decaying kernel is meant, and with α = 1000 it would be ~1 for every
-    pair of examples, a singular D. The width ``w`` is chosen from the data: the mean distance from
-    each kept example to its nearest other example (or ``width=``).
-    ``"bspline"``: Rose et al. 1998, a cubic B-spline dilated per example so that its support is
-    twice the distance from that example to its nearest other example (value 1 at the example, 1/4
-    at its nearest neighbour, 0 beyond twice that distance).
-    ``"thin_plate"``: ``d^2 log d``. It is only conditionally positive definite (its D has a zero
-    diagonal), so the thesis' two-step solve is well defined but can swing far from the examples
-    between and beyond them; the augmented form (``mode="augmented"``) is the well-posed one.
+Files: :meth:`Verb.save` and :meth:`Verb.load` use :mod:`kinesynth.synthesis.verb_file`.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
-import json
-import math
-import numbers
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import RBFInterpolator
-from scipy.optimize import nnls
-from scipy.spatial import ConvexHull, QhullError
 
-from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
-from kinesynth.io import atomic_write
+from kinesynth.errors import InvalidInputError, KinesynthWarning
 from kinesynth.robots import Robot, list_robots, load_robot
+from kinesynth.solvers.trajectory_projection import project_trajectory
+from kinesynth.synthesis.hull import PointHull
+from kinesynth.synthesis.kernels import KERNELS, MODES, RadialBasisRegressor, coincident_pair
 from kinesynth.synthesis.segmentation import (
     ChainKinematics,
     SegmentationSettings,
@@ -79,25 +57,36 @@ from kinesynth.synthesis.segmentation import (
     segment,
     select_examples,
 )
-from kinesynth.trajectory import FloatArray, PathLike, Trajectory, check_rate, uniform_times
+from kinesynth.synthesis.verb_file import (
+    FILE_FORMAT,
+    FILE_VERSION,
+    VerbFileError,
+    read_verb_file,
+    write_verb_file,
+)
+from kinesynth.trajectory import MAX_SAMPLES, FloatArray, PathLike, Trajectory, uniform_times
+from kinesynth.validation import (
+    as_float_array,
+    check_array,
+    check_bool,
+    check_choice,
+    check_count,
+    check_names,
+    check_nonnegative,
+    check_positive,
+    describe,
+)
 
-__all__ = ["KERNELS", "MODES", "FitReport", "Verb", "VerbFileError"]
+__all__ = ["KERNELS", "MAX_NUM_POINTS", "MODES", "FitReport", "Verb", "VerbFileError"]
 
-KERNELS = ("gaussian", "bspline", "thin_plate")
-MODES = ("thesis", "augmented")
 #: fewest samples an example may have
 MIN_SAMPLES = 4
+#: most samples of the keytime-aligned representation (the thesis used 1000)
+MAX_NUM_POINTS = 100_000
 #: clearance (m) passed to the projection when ``project=True``
 PROJECTION_MARGIN = 0.01
 #: adverb points per block in ``generate_many`` (bounds the memory of one matrix product)
 BLOCK = 256
-FILE_FORMAT = "kinesynth.verb"
-FILE_VERSION = 1
-_SCIPY_KERNELS = {"gaussian": "gaussian", "thin_plate": "thin_plate_spline"}
-
-
-class VerbFileError(KinesynthError):
-    """A verb file could not be read or written."""
 
 
 @dataclass(frozen=True)
@@ -118,81 +107,26 @@ class FitReport:
         lines += [f"dropped example {i}: {reason}" for i, reason in self.dropped]
         return "\n".join(lines)
 
+    def to_dict(self) -> dict[str, Any]:
+        """The report as JSON-ready lists (the verb file's ``report`` header field)."""
+        return {
+            "kept": list(self.kept),
+            "dropped": [[i, reason] for i, reason in self.dropped],
+            "keytime_counts": list(self.keytime_counts),
+            "keytimes": [list(k) for k in self.keytimes],
+            "num_keytimes": self.num_keytimes,
+        }
 
-# ----------------------------------------------------------------------------------------------------
-# Kernels
-# ----------------------------------------------------------------------------------------------------
-def _cubic_bspline(s: FloatArray) -> FloatArray:
-    """The centred cubic B-spline of support [-2, 2], normalised to 1 at 0."""
-    s = np.abs(s)
-    inner = 2.0 / 3.0 - s**2 + 0.5 * s**3
-    outer = (2.0 - np.minimum(s, 2.0)) ** 3 / 6.0
-    return np.where(s <= 1.0, inner, outer) * 1.5
-
-
-def kernel_values(kernel: str, distance: FloatArray, widths: FloatArray) -> FloatArray:
-    """Kernel of ``distance`` (M, E) to the E examples; ``widths`` (E,) is the per-example parameter."""
-    if kernel == "gaussian":
-        return np.exp(-((distance / widths) ** 2))
-    if kernel == "bspline":  # widths are the support radii (twice the nearest-neighbour distance)
-        return _cubic_bspline(2.0 * distance / widths)
-    safe = np.where(distance > 0.0, distance, 1.0)
-    return distance**2 * np.log(safe)
-
-
-def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Euclidean distances (M, E) between the rows of ``a`` (M, A) and ``b`` (E, A)."""
-    return np.sqrt(np.maximum(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2), 0.0))
-
-
-def _nearest_other(points: FloatArray) -> FloatArray:
-    if len(points) < 2:
-        return np.ones(len(points))
-    d = _distances(points, points)
-    np.fill_diagonal(d, np.inf)
-    return d.min(axis=1)
-
-
-# ----------------------------------------------------------------------------------------------------
-# Convex hull of the examples' adverbs
-# ----------------------------------------------------------------------------------------------------
-class _Hull:
-    """Distance of scaled adverb points from the convex hull of the examples' (0 inside)."""
-
-    def __init__(self, points: FloatArray) -> None:
-        self.points = points
-        self.equations: FloatArray | None = None
-        self.low, self.high = float(points.min()), float(points.max())
-        count, dims = points.shape
-        if dims > 1 and count > dims:
-            try:
-                self.equations = ConvexHull(points).equations
-            except QhullError:  # flat example set: the projection below handles it
-                self.equations = None
-        if self.equations is not None:
-            self.normals = np.ascontiguousarray(self.equations[:, :-1].T)
-            self.offsets = self.equations[:, -1].copy()
-
-    def inside(self, z: FloatArray) -> np.ndarray:
-        """True for the rows of ``z`` certainly inside (or on) the hull; False means "look closer"."""
-        if self.points.shape[1] == 1:
-            return (z[:, 0] >= self.low - 1e-12) & (z[:, 0] <= self.high + 1e-12)
-        if self.equations is None:
-            return np.zeros(len(z), dtype=bool)
-        return np.all(z @ self.normals + self.offsets <= 1e-12, axis=1)
-
-    def nearest(self, z: FloatArray) -> FloatArray:
-        """Nearest point (M, A) of the hull to each row of ``z`` (itself if inside)."""
-        if self.points.shape[1] == 1:
-            return np.clip(z, self.low, self.high)
-        out = z.copy()
-        inside = self.inside(z)
-        weight = 1e4
-        matrix = np.vstack([self.points.T, weight * np.ones(len(self.points))])
-        for m in np.flatnonzero(~inside):
-            lam, _ = nnls(matrix, np.concatenate([z[m], [weight]]))
-            out[m] = self.points.T @ (lam / lam.sum())
-        return out
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> FitReport:
+        """The inverse of :meth:`to_dict` (``KeyError``, ``TypeError``, ``ValueError`` on bad content)."""
+        return cls(
+            kept=tuple(int(i) for i in data["kept"]),
+            dropped=tuple((int(i), str(r)) for i, r in data["dropped"]),
+            keytime_counts=tuple(int(c) for c in data["keytime_counts"]),
+            keytimes=tuple(tuple(float(t) for t in k) for k in data["keytimes"]),
+            num_keytimes=int(data["num_keytimes"]),
+        )
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -230,7 +164,9 @@ def _check_examples(
         )
     if not len(examples):
         raise InvalidInputError("examples is empty; a verb needs at least one example")
-    if joint_names is None and robot is not None:
+    if joint_names is not None:
+        joint_names = check_names(joint_names, "joint_names", allow_empty=False)
+    elif robot is not None:
         joint_names = robot.joint_names
     trajs = [_as_example(i, e, joint_names) for i, e in enumerate(examples)]
     names = trajs[0].joint_names
@@ -260,13 +196,7 @@ def _check_examples(
 
 
 def _check_adverbs(adverbs: ArrayLike, count: int) -> FloatArray:
-    try:
-        raw = np.asarray(adverbs)
-    except (TypeError, ValueError) as err:
-        raise InvalidInputError(f"adverbs cannot be read as a numeric array: {err}") from None
-    if raw.dtype.kind not in "iuf":
-        raise InvalidInputError(f"adverbs must be real numbers, got an array of dtype {raw.dtype}")
-    values = np.array(raw, dtype=float)
+    values = as_float_array(adverbs, "adverbs")
     if values.ndim == 1 and values.shape[0] == count:
         values = values[:, None]
     if values.ndim != 2 or values.shape[0] != count or values.shape[1] < 1:
@@ -283,34 +213,50 @@ def _check_adverbs(adverbs: ArrayLike, count: int) -> FloatArray:
     return values
 
 
-def _choice(value: object, valid: Sequence[str], field: str) -> str:
-    if not isinstance(value, str) or value not in valid:
-        raise InvalidInputError(f"{field} must be one of {', '.join(map(repr, valid))}; got {value!r}")
-    return value
+def _check_keytimes(given: object, trajs: list[Trajectory]) -> list[FloatArray]:
+    """Keytime instants given per example: >= 2 strictly increasing, from 0 to the example's duration."""
+    if isinstance(given, str | bytes) or not isinstance(given, Sequence):
+        raise InvalidInputError(
+            f"keytimes must be a list with one list of instants per example, got {describe(given)}"
+        )
+    if len(given) != len(trajs):
+        raise InvalidInputError(f"keytimes must give one list per example ({len(trajs)}), got {len(given)}")
+    out = []
+    for i, (times, traj) in enumerate(zip(given, trajs, strict=True)):
+        k = check_array(times, f"keytimes[{i}]", shape=(None,))
+        if k.size < 2 or not np.all(np.diff(k) > 0):
+            raise InvalidInputError(
+                f"keytimes[{i}] (example {i}) must be >= 2 strictly increasing instants, got {list(k)}"
+            )
+        if abs(k[0]) > 1e-9 or abs(k[-1] - traj.duration) > 1e-9:
+            raise InvalidInputError(
+                f"keytimes[{i}] (example {i}) must start at 0 and end at the example's duration "
+                f"{traj.duration!r} s, got {k[0]!r} .. {k[-1]!r}"
+            )
+        k[0], k[-1] = 0.0, traj.duration
+        out.append(k)
+    return out
 
 
-def _positive(value: object, field: str, allow_none: bool = False) -> float | None:
-    if value is None and allow_none:
-        return None
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, numbers.Real)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise InvalidInputError(f"{field} must be a finite number > 0, got {value!r}")
-    return float(value)
+def _check_robot(robot: object) -> Robot | None:
+    if robot is not None and not isinstance(robot, Robot):
+        raise InvalidInputError(
+            f"robot must be a kinesynth Robot (ks.load_robot), got {type(robot).__name__}"
+        )
+    return robot
 
 
-def _optional_attr(module: str, name: str) -> object | None:
-    """``module.name`` if the module exists and defines it, else None (other import errors propagate)."""
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        if err.name is not None and module.startswith(err.name):
-            return None
-        raise
-    return getattr(mod, name, None)
+def _check_name(name: object) -> str:
+    if not isinstance(name, str):
+        raise InvalidInputError(f"name must be a string, got {type(name).__name__} {describe(name)}")
+    return name
+
+
+@functools.lru_cache(maxsize=32)
+def _kinematics(robot: Robot, joint_names: tuple[str, ...], chain: tuple[str, ...] | None) -> ChainKinematics:
+    """One batched forward-kinematics model per robot, joint set and chain (built once: it is checked
+    against Pinocchio on construction)."""
+    return ChainKinematics(robot, joint_names, chain)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -324,18 +270,11 @@ class Verb:
         *,
         name: str,
         joint_names: Sequence[str],
-        mode: str,
-        kernel: str,
+        regressor: RadialBasisRegressor,
         grid: np.ndarray,
-        center: FloatArray,
-        scale: FloatArray,
-        points: FloatArray,
-        widths: FloatArray,
-        coefficients: FloatArray,
         aligned: FloatArray,
         adverbs: FloatArray,
         report: FitReport,
-        smoothing: float,
         settings: SegmentationSettings,
         chain: Sequence[str] | None,
         robot: Robot | None,
@@ -343,32 +282,55 @@ class Verb:
     ) -> None:
         self.name = name
         self.joint_names = list(joint_names)
-        self.mode = mode
-        self.kernel = kernel
+        self.regressor = regressor
         self.grid = np.asarray(grid, dtype=int)
-        self.center = np.asarray(center, dtype=float)
-        self.scale = np.asarray(scale, dtype=float)
-        self.points = np.asarray(points, dtype=float)
-        self.widths = np.asarray(widths, dtype=float)
-        self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
         self.aligned_examples = np.asarray(aligned, dtype=float)
         self.adverbs = np.asarray(adverbs, dtype=float)
         self.report = report
-        self.smoothing = float(smoothing)
         self.settings = settings
         self.chain = None if chain is None else list(chain)
         self.robot = robot
         self.robot_name = robot_name
-        self._hull = _Hull(self.points)
-        for array in (
-            self.coefficients,
-            self.points,
-            self.widths,
-            self.center,
-            self.scale,
-            self.aligned_examples,
-        ):
-            array.setflags(write=False)
+        self._hull = PointHull(regressor.points_)
+        self.aligned_examples.setflags(write=False)
+
+    # ------------------------------------------------------------------------- the regressor
+    @property
+    def mode(self) -> str:
+        return str(self.regressor.mode)
+
+    @property
+    def kernel(self) -> str:
+        return str(self.regressor.kernel)
+
+    @property
+    def smoothing(self) -> float:
+        return float(self.regressor.smoothing)
+
+    @property
+    def center(self) -> FloatArray:
+        """Adverb centre (A,): the kept examples' mean."""
+        return self.regressor.center_
+
+    @property
+    def scale(self) -> FloatArray:
+        """Adverb scale (A,): scaled adverbs are ``(adverbs - center) / scale``."""
+        return self.regressor.scale_
+
+    @property
+    def points(self) -> FloatArray:
+        """Scaled adverbs (E, A) of the kept examples."""
+        return self.regressor.points_
+
+    @property
+    def widths(self) -> FloatArray:
+        """Each kept example's kernel parameter (E,)."""
+        return self.regressor.widths_
+
+    @property
+    def coefficients(self) -> FloatArray:
+        """Rows ``[x; r]`` (1 + A + E, C) of eq. (15)."""
+        return self.regressor.coefficients_
 
     # -------------------------------------------------------------------------------- sizes
     @property
@@ -427,37 +389,47 @@ class Verb:
         names the frames whose origins make the centroid (default: the examples' joints). Instead of
         segmenting, ``keytimes`` may give each example's keytime instants (s from its start, first
         and last sample included). ``joint_names`` names the columns of examples given as
-        (times, positions) pairs (default: the robot's joints). ``num_points`` is NumPoints.
+        (times, positions) pairs (default: the robot's joints). ``num_points`` is NumPoints
+        (at most ``MAX_NUM_POINTS``).
 
         ``width``: the Gaussian's width, or the B-spline's support radius, in scaled adverb units
-        (default: from the data, see the module notes). ``smoothing`` is added to the diagonal of
-        D (both modes; SciPy's ``smoothing`` in augmented mode): 0 interpolates the examples
-        exactly, > 0 trades that for robustness to noisy examples. ``segmentation`` sets the peak
-        finder (:class:`~kinesynth.synthesis.segmentation.SegmentationSettings`).
+        (default: from the data, see :mod:`kinesynth.synthesis.kernels`). ``smoothing`` is added to
+        the diagonal of D (both modes): 0 interpolates the examples exactly, > 0 trades that for
+        robustness to noisy examples. ``segmentation`` sets the peak finder
+        (:class:`~kinesynth.synthesis.segmentation.SegmentationSettings`).
         Dropped examples are listed in ``verb.report`` and announced by a ``KinesynthWarning``.
         """
-        mode = _choice(mode, MODES, "mode")
-        kernel = _choice(kernel, KERNELS, "kernel")
-        if isinstance(num_points, bool) or not isinstance(num_points, numbers.Integral) or num_points < 2:
-            raise InvalidInputError(f"num_points must be an integer >= 2, got {num_points!r}")
-        width = _positive(width, "width", allow_none=True)
-        if isinstance(smoothing, bool) or not isinstance(smoothing, numbers.Real) or not smoothing >= 0:
-            raise InvalidInputError(f"smoothing must be a number >= 0, got {smoothing!r}")
+        name = _check_name(name)
+        regressor = RadialBasisRegressor(
+            kernel=check_choice(kernel, "kernel", KERNELS),
+            mode=check_choice(mode, "mode", MODES),
+            width=None if width is None else check_positive(width, "width"),
+            smoothing=check_nonnegative(smoothing, "smoothing"),
+            scale=scale,
+        )
+        num_points = check_count(
+            num_points,
+            "num_points",
+            minimum=2,
+            maximum=MAX_NUM_POINTS,
+            advice="the aligned representation needs no more samples than the examples have; the thesis used 1000",
+        )
         settings = SegmentationSettings() if segmentation is None else segmentation
         if not isinstance(settings, SegmentationSettings):
             raise InvalidInputError(
                 f"segmentation must be a SegmentationSettings, got {type(settings).__name__}"
             )
-        if robot is not None and not isinstance(robot, Robot):
-            raise InvalidInputError(
-                f"robot must be a kinesynth Robot (ks.load_robot), got {type(robot).__name__}"
-            )
+        robot = _check_robot(robot)
+        if chain is not None:
+            chain = list(check_names(chain, "chain", allow_empty=False))
         trajs = _check_examples(examples, joint_names, robot)
         values = _check_adverbs(adverbs, len(trajs))
-        names = trajs[0].joint_names
 
         # 1. keytimes and selection
-        instants = cls._keytimes(trajs, robot, chain, settings, keytimes)
+        if keytimes is not None:
+            instants = _check_keytimes(keytimes, trajs)
+        else:
+            instants = cls._segment(trajs, robot, chain, settings)
         selection = select_examples([len(k) for k in instants])
         kept = list(selection.kept)
         report = FitReport(
@@ -467,23 +439,10 @@ class Verb:
             keytimes=tuple(tuple(float(t) for t in k) for k in instants),
             num_keytimes=selection.num_keytimes,
         )
-        if report.dropped:
-            warnings.warn(
-                f"verb {name!r}: {len(report.dropped)} of {len(trajs)} examples dropped\n" + str(report),
-                KinesynthWarning,
-                stacklevel=2,
-            )
-        if len(kept) == 1:
-            warnings.warn(
-                f"verb {name!r}: only example {kept[0]} is kept ({selection.num_keytimes} keytimes); the others "
-                "have different structures. A verb fitted on one example cannot generalise: every adverb value "
-                "will give that example's motion",
-                KinesynthWarning,
-                stacklevel=2,
-            )
+        cls._warn_dropped(name, report, len(trajs))
 
         # 2. alignment (eq. 1)
-        grid = keytime_grid(selection.num_keytimes, int(num_points))
+        grid = keytime_grid(selection.num_keytimes, num_points)
         aligned = np.stack(
             [
                 align(trajs[i].times - trajs[i].start_time, trajs[i].positions, np.asarray(instants[i]), grid)
@@ -492,35 +451,21 @@ class Verb:
         )
         durations = np.diff(np.array([instants[i] for i in kept]), axis=1)
 
-        # 3. adverb scaling
-        kept_adverbs = values[kept]
-        center = kept_adverbs.mean(axis=0)
-        spread = cls._scale(scale, kept_adverbs)
-        points = (kept_adverbs - center) / spread
-        cls._check_distinct(points, kept, smoothing)
-
-        # 4. encoding: one right-hand side for every time index, joint and segment duration
+        # 3. encoding: one right-hand side for every time index, joint and segment duration
+        cls._check_distinct(values[kept], kept, regressor)
         rhs = np.concatenate([aligned.reshape(len(kept), -1), np.log(durations)], axis=1)
-        widths = cls._widths(kernel, points, width)
-        if mode == "thesis":
-            coefficients = cls._fit_thesis(kernel, points, widths, rhs, smoothing)
-        else:
-            coefficients = cls._fit_augmented(kernel, points, widths, rhs, smoothing, kept)
+        try:
+            regressor.fit(values[kept], rhs)
+        except InvalidInputError as err:
+            raise InvalidInputError(f"verb {name!r} (kept examples {kept}): {err}") from None
         return cls(
             name=name,
-            joint_names=names,
-            mode=mode,
-            kernel=kernel,
+            joint_names=trajs[0].joint_names,
+            regressor=regressor,
             grid=grid,
-            center=center,
-            scale=spread,
-            points=points,
-            widths=widths,
-            coefficients=coefficients,
             aligned=aligned,
             adverbs=values,
             report=report,
-            smoothing=float(smoothing),
             settings=settings,
             chain=chain,
             robot=robot,
@@ -528,33 +473,12 @@ class Verb:
         )
 
     @staticmethod
-    def _keytimes(
+    def _segment(
         trajs: list[Trajectory],
         robot: Robot | None,
         chain: Sequence[str] | None,
         settings: SegmentationSettings,
-        given: Sequence[Sequence[float]] | None,
     ) -> list[FloatArray]:
-        if given is not None:
-            if len(given) != len(trajs):
-                raise InvalidInputError(
-                    f"keytimes must give one list per example ({len(trajs)}), got {len(given)}"
-                )
-            out = []
-            for i, (times, traj) in enumerate(zip(given, trajs, strict=True)):
-                k = np.asarray(times, dtype=float)
-                if k.ndim != 1 or k.size < 2 or not np.all(np.diff(k) > 0):
-                    raise InvalidInputError(
-                        f"keytimes[{i}] (example {i}) must be >= 2 strictly increasing instants, got {list(k)}"
-                    )
-                if abs(k[0]) > 1e-9 or abs(k[-1] - traj.duration) > 1e-9:
-                    raise InvalidInputError(
-                        f"keytimes[{i}] (example {i}) must start at 0 and end at the example's duration "
-                        f"{traj.duration!r} s, got {k[0]!r} .. {k[-1]!r}"
-                    )
-                k[0], k[-1] = 0.0, traj.duration
-                out.append(k)
-            return out
         if robot is None:
             raise InvalidInputError(
                 "Verb.fit needs robot= for the kinematic-centroid segmentation (or keytimes= for each example)"
@@ -564,155 +488,37 @@ class Verb:
         return [t.times[idx] - t.start_time for t, idx in zip(trajs, indices, strict=True)]
 
     @staticmethod
-    def _scale(scale: str | ArrayLike, adverbs: FloatArray) -> FloatArray:
-        dims = adverbs.shape[1]
-        if isinstance(scale, str):
-            if scale == "none":
-                return np.ones(dims)
-            if scale == "range":
-                spread = np.ptp(adverbs, axis=0)
-                return np.where(spread > 0, spread, 1.0)
-            raise InvalidInputError(
-                f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}"
+    def _warn_dropped(name: str, report: FitReport, count: int) -> None:
+        if report.dropped:
+            warnings.warn(
+                f"verb {name!r}: {len(report.dropped)} of {count} examples dropped\n" + str(report),
+                KinesynthWarning,
+                stacklevel=3,
             )
-        values = np.asarray(scale, dtype=float)
-        if values.shape != (dims,) or not np.all(np.isfinite(values) & (values > 0)):
-            raise InvalidInputError(
-                f"scale must be 'range', 'none' or {dims} positive numbers; got {scale!r}"
+        if len(report.kept) == 1:
+            warnings.warn(
+                f"verb {name!r}: only example {report.kept[0]} is kept ({report.num_keytimes} keytimes); the "
+                "others have different structures. A verb fitted on one example cannot generalise: every adverb "
+                "value will give that example's motion",
+                KinesynthWarning,
+                stacklevel=3,
             )
-        return values
 
     @staticmethod
-    def _check_distinct(points: FloatArray, kept: list[int], smoothing: float) -> None:
-        if smoothing > 0 or len(points) < 2:
+    def _check_distinct(adverbs: FloatArray, kept: list[int], regressor: RadialBasisRegressor) -> None:
+        if regressor.smoothing > 0:
             return
-        d = _distances(points, points)
-        np.fill_diagonal(d, np.inf)
-        i, j = np.unravel_index(np.argmin(d), d.shape)
-        if d[i, j] < 1e-12:
-            a, b = sorted((kept[i], kept[j]))
+        pair = coincident_pair(adverbs)
+        if pair is not None:
+            a, b = kept[pair[0]], kept[pair[1]]
             raise InvalidInputError(
                 f"examples {a} and {b} have the same adverbs; exact interpolation cannot pass through two "
                 "different motions at one point (drop one, or use mode='augmented' with smoothing > 0)"
             )
 
-    @staticmethod
-    def _widths(kernel: str, points: FloatArray, width: float | None) -> FloatArray:
-        count = len(points)
-        if kernel == "gaussian":
-            w = float(np.mean(_nearest_other(points))) if width is None else width
-            return np.full(count, w)
-        if kernel == "bspline":
-            nearest = _nearest_other(points) if width is None else np.full(count, width / 2.0)
-            return 2.0 * nearest
-        return np.ones(count)
-
-    @staticmethod
-    def _solve(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
-        """``matrix⁻¹ rhs`` for a small square ``matrix`` and a wide ``rhs`` (thousands of columns).
-
-        The inverse of the (E x E) matrix times ``rhs`` is one BLAS product, much faster here than
-        a LAPACK solve with thousands of right-hand sides; it is accurate to about ``cond * eps``, and
-        an ill-conditioned matrix (cond > 1e12) falls back to the pseudo-inverse with a warning.
-        """
-        condition = float(np.linalg.cond(matrix))
-        if not np.isfinite(condition) or condition > 1e12:
-            warnings.warn(
-                f"the {what} matrix is singular or ill-conditioned (condition number {condition:.3g}); "
-                "using the least-squares (pseudo-inverse) solution",
-                KinesynthWarning,
-                stacklevel=4,
-            )
-            return np.linalg.pinv(matrix) @ rhs
-        return np.linalg.inv(matrix) @ rhs
-
-    @classmethod
-    def _fit_thesis(
-        cls, kernel: str, points: FloatArray, widths: FloatArray, rhs: FloatArray, smoothing: float
-    ) -> FloatArray:
-        count = len(points)
-        design = np.hstack([np.ones((count, 1)), points])  # A of eq. (3) / (8)
-        # x[tt] of eq. (8) for every tt at once; the pseudo-inverse is the least-squares solution
-        # (eq. 6) and the minimum-norm one when there are fewer examples than adverbs + 1
-        linear = np.linalg.pinv(design) @ rhs
-        residual = rhs - design @ linear  # B̄[tt] of eq. (10)
-        gram = kernel_values(kernel, _distances(points, points), widths) + smoothing * np.eye(
-            count
-        )  # D, eq. (11)
-        radial = cls._solve(gram, residual, "radial-basis (D)")  # r[tt] of eq. (12)
-        return np.vstack([linear, radial])
-
-    @classmethod
-    def _fit_augmented(
-        cls,
-        kernel: str,
-        points: FloatArray,
-        widths: FloatArray,
-        rhs: FloatArray,
-        smoothing: float,
-        kept: list[int],
-    ) -> FloatArray:
-        count, dims = points.shape
-        if count < dims + 1:
-            raise InvalidInputError(
-                f"mode='augmented' needs at least {dims + 1} kept examples for a degree-1 polynomial in "
-                f"{dims} adverbs; {count} kept (examples {kept}); use mode='thesis' or add examples"
-            )
-        if kernel in _SCIPY_KERNELS:
-            # RBFInterpolator is linear in its data: fitted on the identity (the cardinal functions,
-            # E right-hand sides) its coefficients times the data are those of a fit on the data,
-            # without a LAPACK solve over thousands of right-hand sides.
-            epsilon = 1.0 / widths[0] if kernel == "gaussian" else 1.0
-            cardinal = RBFInterpolator(
-                points,
-                np.eye(count),
-                kernel=_SCIPY_KERNELS[kernel],
-                epsilon=epsilon,
-                degree=1,
-                smoothing=smoothing,
-            )
-            weights = cls._from_scipy(cardinal, count, dims)
-            if weights is not None:
-                probe = np.vstack([points, points.mean(axis=0) + 0.37 * np.ptp(points, axis=0) + 0.1])
-                ours = _features(kernel, probe, points, widths) @ weights
-                if np.allclose(ours, cardinal(probe), rtol=0.0, atol=1e-9):
-                    return weights @ rhs
-        # the B-spline kernel (not in SciPy), or SciPy's internals changed: the same augmented system
-        gram = kernel_values(kernel, _distances(points, points), widths) + smoothing * np.eye(count)
-        poly = np.hstack([np.ones((count, 1)), points])
-        system = np.block([[gram, poly], [poly.T, np.zeros((dims + 1, dims + 1))]])
-        solution = cls._solve(system, np.vstack([rhs, np.zeros((dims + 1, rhs.shape[1]))]), "augmented RBF")
-        return np.vstack([solution[count:], solution[:count]])
-
-    @staticmethod
-    def _from_scipy(interpolator: RBFInterpolator, count: int, dims: int) -> FloatArray | None:
-        """Our [linear; radial] coefficients from a fitted ``RBFInterpolator`` (degree 1), or None."""
-        try:
-            coeffs = np.asarray(interpolator._coeffs, dtype=float)
-            shift = np.asarray(interpolator._shift, dtype=float)
-            scale = np.asarray(interpolator._scale, dtype=float)
-            powers = np.asarray(interpolator.powers)
-        except AttributeError:
-            return None
-        if coeffs.shape[0] != count + dims + 1 or powers.shape != (dims + 1, dims):
-            return None
-        radial, poly = coeffs[:count], coeffs[count:]
-        linear = np.zeros((dims + 1, coeffs.shape[1]))
-        for row, power in zip(poly, powers, strict=True):
-            if power.sum() == 0:
-                linear[0] += row
-            else:  # (z_k - shift_k) / scale_k
-                k = int(np.flatnonzero(power)[0])
-                linear[1 + k] += row / scale[k]
-                linear[0] -= row * shift[k] / scale[k]
-        return np.vstack([linear, radial])
-
     # ----------------------------------------------------------------------------- generate
     def _check_query(self, adverbs: ArrayLike, batch: bool) -> FloatArray:
-        try:
-            values = np.asarray(adverbs, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInputError(f"adverbs must be real numbers, got {adverbs!r}") from None
+        values = as_float_array(adverbs, "adverbs")
         dims = self.num_adverbs
         if batch:
             if values.ndim == 1 and dims == 1:
@@ -738,15 +544,17 @@ class Verb:
             raise InvalidInputError(f"adverbs[{m}, {k}] is {values[m, k]!r}; adverbs must be finite")
         return values
 
+    def _scaled(self, values: FloatArray) -> FloatArray:
+        return (values - self.center) / self.scale
+
     def hull_distance(self, adverbs: ArrayLike) -> FloatArray:
         """Distance (M,) of adverb points (M, A) from the convex hull of the kept examples' adverbs,
         in units of the examples' spread (0 inside); see :meth:`nearest_in_hull`."""
-        z = (self._check_query(adverbs, batch=True) - self.center) / self.scale
-        return np.linalg.norm(z - self._hull.nearest(z), axis=1)
+        return self._hull.distance(self._scaled(self._check_query(adverbs, batch=True)))
 
     def nearest_in_hull(self, adverbs: ArrayLike) -> FloatArray:
         """Nearest point (M, A), in adverb units, of the kept examples' convex hull to each adverb point."""
-        z = (self._check_query(adverbs, batch=True) - self.center) / self.scale
+        z = self._scaled(self._check_query(adverbs, batch=True))
         return self._hull.nearest(z) * self.scale + self.center
 
     def _warn(self, values: FloatArray) -> None:
@@ -759,33 +567,37 @@ class Verb:
                 stacklevel=3,
             )
             return
-        z = (values - self.center) / self.scale
-        inside = self._hull.inside(z)
-        if inside.all():
+        outside = self._hull.farthest_outside(self._scaled(values))
+        if outside is None:
             return
-        candidates = np.flatnonzero(~inside)
-        if len(candidates) > 1 and self._hull.equations is not None:
-            # the largest facet violation bounds the distance from below: measure that point only
-            violation = (z[candidates] @ self._hull.normals + self._hull.offsets).max(axis=1)
-            candidates = candidates[[int(np.argmax(violation))]]
-        nearest = self._hull.nearest(z[candidates])
-        distance = np.linalg.norm(z[candidates] - nearest, axis=1)
-        outside = np.flatnonzero(distance > 1e-6)
-        if outside.size:
-            k = int(outside[np.argmax(distance[outside])])
-            m = int(candidates[k])
-            point = nearest[k] * self.scale + self.center
-            offset = values[m] - point
-            count = int((~inside).sum())
-            which = "these adverbs lie" if len(values) == 1 else f"{count} of {len(values)} adverb points lie"
-            warnings.warn(
-                f"verb {self.name!r}: {which} outside the convex hull of the {self.num_examples} kept examples "
-                f"(examples {list(self.report.kept)}); the farthest, {np.round(values[m], 6).tolist()}, is "
-                f"{distance[k]:.3g} example spreads from the hull's nearest point {np.round(point, 6).tolist()} "
-                f"(offset {np.round(offset, 6).tolist()} in adverb units): the motion is extrapolated",
-                KinesynthWarning,
-                stacklevel=3,
+        m = outside.index
+        point = outside.nearest * self.scale + self.center
+        offset = values[m] - point
+        which = (
+            "these adverbs lie" if len(values) == 1 else f"{outside.count} of {len(values)} adverb points lie"
+        )
+        warnings.warn(
+            f"verb {self.name!r}: {which} outside the convex hull of the {self.num_examples} kept examples "
+            f"(examples {list(self.report.kept)}); the farthest, {np.round(values[m], 6).tolist()}, is "
+            f"{outside.distance:.3g} example spreads from the hull's nearest point {np.round(point, 6).tolist()} "
+            f"(offset {np.round(offset, 6).tolist()} in adverb units): the motion is extrapolated",
+            KinesynthWarning,
+            stacklevel=3,
+        )
+
+    def _rows(self, values: FloatArray) -> FloatArray:
+        """Eq. (15) for every time index, joint and segment duration: (M, C)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            rows = self.regressor.predict_scaled(self._scaled(values))
+        bad = ~np.all(np.isfinite(rows), axis=1)
+        if bad.any():
+            m = int(np.flatnonzero(bad)[0])
+            raise InvalidInputError(
+                f"verb {self.name!r}: adverbs {values[m].tolist()} are so far outside the examples' hull "
+                f"({describe(self._hull.distance(self._scaled(values[m : m + 1]))[0])} example spreads) that "
+                "eq. (15) overflows; ask for adverbs near the examples"
             )
+        return rows
 
     def evaluate(self, adverbs: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Eq. (15) at adverb points (M, A) or (A,): the keytime-aligned motions (M, NumPoints, n) and
@@ -795,25 +607,30 @@ class Verb:
         rows = self._rows(values)
         count, joints = self.num_points, len(self.joint_names)
         aligned = rows[:, : count * joints].reshape(len(values), count, joints)
-        instants = np.concatenate(
-            [np.zeros((len(values), 1)), np.cumsum(np.exp(rows[:, count * joints :]), axis=1)], axis=1
-        )
+        with np.errstate(over="ignore"):
+            durations = np.exp(rows[:, count * joints :])
+        instants = np.concatenate([np.zeros((len(values), 1)), np.cumsum(durations, axis=1)], axis=1)
         return aligned, instants
 
-    def _rows(self, values: FloatArray) -> FloatArray:
-        """Eq. (15) for every time index, joint and segment duration: (M, C)."""
-        z = (values - self.center) / self.scale
-        dims = self.num_adverbs
-        radial = kernel_values(self.kernel, _distances(z, self.points), self.widths)
-        c = self.coefficients
-        return c[0] + z @ c[1 : dims + 1] + radial @ c[dims + 1 :]
-
-    def _motion(self, row: FloatArray, rate_hz: float, duration: float | None) -> Trajectory:
+    def _motion(
+        self, row: FloatArray, rate_hz: float, duration: float | None, values: FloatArray
+    ) -> Trajectory:
         count, joints = self.num_points, len(self.joint_names)
         aligned = row[: count * joints].reshape(count, joints)
-        durations = np.exp(row[count * joints :])
-        if duration is not None:
-            durations = durations * (duration / durations.sum())
+        with np.errstate(over="ignore"):
+            durations = np.exp(row[count * joints :])
+        total = float(durations.sum())
+        if duration is not None and np.isfinite(total):
+            durations = durations * (duration / total)
+            total = duration
+        if not np.isfinite(total) or total * rate_hz + 2 > MAX_SAMPLES:
+            examples = np.exp(self._example_log_durations()).sum(axis=1)
+            raise InvalidInputError(
+                f"verb {self.name!r}: adverbs {values.tolist()} give a motion of {total:.4g} s, which at "
+                f"rate_hz={rate_hz:g} is more than the {MAX_SAMPLES:,} samples allowed (the examples last "
+                f"{examples.min():.3g} to {examples.max():.3g} s); ask for adverbs near the examples, pass "
+                "duration=, or lower rate_hz"
+            )
         instants = np.concatenate([[0.0], np.cumsum(durations)])
         times = uniform_times(0.0, float(instants[-1]), rate_hz)
         index = np.interp(times, instants, self.grid.astype(float))
@@ -821,6 +638,16 @@ class Verb:
         frac = (index - low)[:, None]
         positions = (1.0 - frac) * aligned[low] + frac * aligned[low + 1]
         return Trajectory(times, positions, self.joint_names)
+
+    def _example_log_durations(self) -> FloatArray:
+        return np.log(np.diff(np.array([self.report.keytimes[i] for i in self.report.kept]), axis=1))
+
+    def _generation_options(
+        self, rate_hz: object, duration: object, project: object
+    ) -> tuple[float, float | None, bool]:
+        rate = check_positive(rate_hz, "rate_hz", unit="Hz")
+        length = None if duration is None else check_positive(duration, "duration", unit="s")
+        return rate, length, check_bool(project, "project")
 
     def generate(
         self, adverbs: ArrayLike, rate_hz: float = 100.0, duration: float | None = None, project: bool = True
@@ -832,10 +659,9 @@ class Verb:
         limits, collisions) with the trajectory projection; ``project=False`` returns eq. (15) as is.
         """
         values = self._check_query(adverbs, batch=False)
-        rate = check_rate(rate_hz)
-        duration = _positive(duration, "duration", allow_none=True)
+        rate, length, project = self._generation_options(rate_hz, duration, project)
         self._warn(values)
-        motion = self._motion(self._rows(values)[0], rate, duration)
+        motion = self._motion(self._rows(values)[0], rate, length, values[0])
         return self._project(motion) if project else motion
 
     def generate_many(
@@ -843,13 +669,14 @@ class Verb:
     ) -> list[Trajectory]:
         """:meth:`generate` at each row of ``adverbs`` (M, A): one matrix product per block of points."""
         values = self._check_query(adverbs, batch=True)
-        rate = check_rate(rate_hz)
-        duration = _positive(duration, "duration", allow_none=True)
+        rate, length, project = self._generation_options(rate_hz, duration, project)
         self._warn(values)
         out = []
         for start in range(0, len(values), BLOCK):
-            rows = self._rows(values[start : start + BLOCK])
-            out.extend(self._motion(row, rate, duration) for row in rows)
+            block = values[start : start + BLOCK]
+            out.extend(
+                self._motion(row, rate, length, v) for row, v in zip(self._rows(block), block, strict=True)
+            )
         return [self._project(m) for m in out] if project else out
 
     # ------------------------------------------------------------------------------ project
@@ -864,48 +691,23 @@ class Verb:
         return self.robot
 
     def _project(self, motion: Trajectory) -> Trajectory:
-        """Make ``motion`` feasible: ``project_trajectory`` if available, else ``project_posture`` per sample."""
+        """Make ``motion`` feasible with the trajectory projection (the other joints held at neutral).
+
+        ``project_trajectory`` verifies what it returns and raises ``InfeasibleError`` when it cannot."""
         robot = self._projection_robot()
-        project_trajectory = _optional_attr("kinesynth.solvers.trajectory_projection", "project_trajectory")
-        project_posture = _optional_attr("kinesynth.solvers.posture", "project_posture")
-        if project_trajectory is None and project_posture is None:
-            raise KinesynthError(
-                "projection is unavailable: neither kinesynth.solvers.trajectory_projection.project_trajectory nor "
-                "kinesynth.solvers.posture.project_posture exists in this installation; call "
-                "generate(..., project=False) for the unprojected motion"
-            )
         columns = [robot.joint_index(n) for n in self.joint_names]
         full = np.tile(robot.posture("neutral"), (motion.n_samples, 1))
         full[:, columns] = motion.positions
-        if project_trajectory is not None:
-            result = project_trajectory(
-                robot, Trajectory(motion.times, full, robot.joint_names), margin=PROJECTION_MARGIN
-            )
-            status = getattr(result, "status", "solved")
-            if status != "solved":
-                warnings.warn(
-                    f"verb {self.name!r}: the trajectory projection ended with status {status!r}",
-                    KinesynthWarning,
-                    stacklevel=3,
-                )
-            projected = result.trajectory.select(robot.joint_names).positions
-            return Trajectory(result.trajectory.times, projected[:, columns], self.joint_names)
-        results = [project_posture(robot, q, margin=PROJECTION_MARGIN) for q in full]
-        unsolved = [k for k, r in enumerate(results) if getattr(r, "status", "solved") != "solved"]
-        if unsolved:
-            warnings.warn(
-                f"verb {self.name!r}: the posture projection did not solve {len(unsolved)} of {len(results)} "
-                f"samples (first: sample {unsolved[0]}, status {results[unsolved[0]].status!r})",
-                KinesynthWarning,
-                stacklevel=3,
-            )
-        projected = np.array([r.q for r in results])
-        return Trajectory(motion.times, projected[:, columns], self.joint_names)
+        result = project_trajectory(
+            robot, Trajectory(motion.times, full, robot.joint_names), margin=PROJECTION_MARGIN
+        )
+        projected = result.trajectory.select(robot.joint_names).positions
+        return Trajectory(result.trajectory.times, projected[:, columns], self.joint_names)
 
     # ------------------------------------------------------------------------------ persist
     def save(self, path: PathLike) -> None:
         """Write the fitted verb to one NPZ file (arrays + a JSON header, no pickle), atomically."""
-        meta = {
+        header = {
             "format": FILE_FORMAT,
             "version": FILE_VERSION,
             "name": self.name,
@@ -916,16 +718,9 @@ class Verb:
             "robot": self.robot_name,
             "chain": self.chain,
             "segmentation": self.settings.to_dict(),
-            "report": {
-                "kept": list(self.report.kept),
-                "dropped": [[i, reason] for i, reason in self.report.dropped],
-                "keytime_counts": list(self.report.keytime_counts),
-                "keytimes": [list(k) for k in self.report.keytimes],
-                "num_keytimes": self.report.num_keytimes,
-            },
+            "report": self.report.to_dict(),
         }
         arrays = {
-            "meta": np.array(json.dumps(meta)),
             "grid": self.grid,
             "center": self.center,
             "scale": self.scale,
@@ -935,85 +730,50 @@ class Verb:
             "aligned": self.aligned_examples,
             "adverbs": self.adverbs,
         }
-        atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
+        write_verb_file(path, header, arrays)
 
     @classmethod
     def load(cls, path: PathLike, robot: Robot | None = None) -> Verb:
-        """Read a verb written by :meth:`save`. ``robot`` is only needed for ``project=True`` (a
-        built-in robot named in the file is loaded when needed)."""
-        file = Path(path)
-        if not file.is_file():
-            raise VerbFileError(f"{file}: no such file")
+        """Read a verb written by :meth:`save` (checked: :func:`~kinesynth.synthesis.verb_file.read_verb_file`).
+        ``robot`` is only needed for ``project=True`` (a built-in robot named in the file is loaded when needed)."""
+        robot = _check_robot(robot)
+        header, arrays = read_verb_file(path)
         try:
-            with np.load(file, allow_pickle=False) as data:
-                arrays = {key: data[key] for key in data.files}
-        except (ValueError, OSError, EOFError) as err:
-            raise VerbFileError(f"{file}: not a verb file (NPZ archive): {err}") from None
-        needed = ("meta", "grid", "center", "scale", "points", "widths", "coefficients", "aligned", "adverbs")
-        missing = [key for key in needed if key not in arrays]
-        if missing:
-            raise VerbFileError(f"{file}: missing array(s) {missing}")
-        try:
-            meta = json.loads(str(arrays["meta"]))
-        except json.JSONDecodeError as err:
-            raise VerbFileError(f"{file}: header is not valid JSON: {err}") from None
-        if (
-            not isinstance(meta, dict)
-            or meta.get("format") != FILE_FORMAT
-            or meta.get("version") != FILE_VERSION
-        ):
-            raise VerbFileError(f"{file}: not a {FILE_FORMAT} version {FILE_VERSION} file")
-        try:
-            report_meta = meta["report"]
-            report = FitReport(
-                kept=tuple(int(i) for i in report_meta["kept"]),
-                dropped=tuple((int(i), str(r)) for i, r in report_meta["dropped"]),
-                keytime_counts=tuple(int(c) for c in report_meta["keytime_counts"]),
-                keytimes=tuple(tuple(float(t) for t in k) for k in report_meta["keytimes"]),
-                num_keytimes=int(report_meta["num_keytimes"]),
+            report = FitReport.from_dict(header["report"])
+            regressor = RadialBasisRegressor.from_arrays(
+                kernel=header["kernel"],
+                mode=header["mode"],
+                smoothing=header["smoothing"],
+                **{k: arrays[k] for k in ("center", "scale", "points", "widths", "coefficients")},
             )
-            mode = _choice(meta["mode"], MODES, "mode")
-            kernel = _choice(meta["kernel"], KERNELS, "kernel")
             verb = cls(
-                name=str(meta["name"]),
-                joint_names=[str(n) for n in meta["joint_names"]],
-                mode=mode,
-                kernel=kernel,
+                name=header["name"],
+                joint_names=header["joint_names"],
+                regressor=regressor,
                 grid=arrays["grid"],
-                center=arrays["center"],
-                scale=arrays["scale"],
-                points=arrays["points"],
-                widths=arrays["widths"],
-                coefficients=arrays["coefficients"],
                 aligned=arrays["aligned"],
                 adverbs=arrays["adverbs"],
                 report=report,
-                smoothing=float(meta["smoothing"]),
-                settings=SegmentationSettings(**meta["segmentation"]),
-                chain=meta["chain"],
+                settings=SegmentationSettings(**header["segmentation"]),
+                chain=header["chain"],
                 robot=robot,
-                robot_name=meta["robot"] if robot is None else robot.name,
+                robot_name=header["robot"] if robot is None else robot.name,
             )
         except (KeyError, TypeError, ValueError, InvalidInputError) as err:
-            raise VerbFileError(f"{file}: invalid verb file: {err}") from None
-        count = verb.num_examples
-        expected = (
-            verb.num_adverbs + 1 + count,
-            verb.num_points * len(verb.joint_names) + verb.num_keytimes - 1,
-        )
-        if verb.coefficients.shape != expected or verb.points.shape != (count, verb.num_adverbs):
-            raise VerbFileError(f"{file}: inconsistent array shapes (coefficients {verb.coefficients.shape})")
+            raise VerbFileError(f"{path}: invalid verb file: {err}") from None
+        kept = set(report.kept)
+        if (
+            len(kept) != len(report.kept)
+            or not kept <= set(range(len(verb.adverbs)))
+            or len(report.keytimes) != len(verb.adverbs)
+        ):
+            raise VerbFileError(
+                f"{path}: invalid verb file: the report's kept examples {list(report.kept)} and keytimes "
+                f"({len(report.keytimes)} lists) do not match the {len(verb.adverbs)} examples' adverbs"
+            )
+        if len(report.kept) != verb.num_examples or report.num_keytimes != verb.num_keytimes:
+            raise VerbFileError(
+                f"{path}: invalid verb file: the report keeps {len(report.kept)} examples with "
+                f"{report.num_keytimes} keytimes, the arrays hold {verb.num_examples} with {verb.num_keytimes}"
+            )
         return verb
-
-
-@functools.lru_cache(maxsize=32)
-def _kinematics(robot: Robot, joint_names: tuple[str, ...], chain: tuple[str, ...] | None) -> ChainKinematics:
-    """One batched forward-kinematics model per robot, joint set and chain (built once: it is checked
-    against Pinocchio on construction)."""
-    return ChainKinematics(robot, joint_names, chain)
-
-
-def _features(kernel: str, z: FloatArray, points: FloatArray, widths: FloatArray) -> FloatArray:
-    """Rows ``[1, z, D(z)]`` (M, 1 + A + E): the A of eq. (13) and the D of eq. (14) side by side."""
-    radial = kernel_values(kernel, _distances(z, points), widths)
-    return np.hstack([np.ones((len(z), 1)), z, radial])
