@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike
 
 from kinesynth.errors import InvalidInputError, KinesynthWarning
 from kinesynth.robots import Robot, list_robots, load_robot
-from kinesynth.solvers.trajectory_projection import project_trajectory
+from kinesynth.solvers.trajectory_projection import project_motion
 from kinesynth.synthesis.hull import PointHull
 from kinesynth.synthesis.kernels import KERNELS, MODES, RadialBasisRegressor, coincident_pair
 from kinesynth.synthesis.segmentation import (
@@ -691,18 +691,11 @@ class Verb:
         return self.robot
 
     def _project(self, motion: Trajectory) -> Trajectory:
-        """Make ``motion`` feasible with the trajectory projection (the other joints held at neutral).
-
-        ``project_trajectory`` verifies what it returns and raises ``InfeasibleError`` when it cannot."""
-        robot = self._projection_robot()
-        columns = [robot.joint_index(n) for n in self.joint_names]
-        full = np.tile(robot.posture("neutral"), (motion.n_samples, 1))
-        full[:, columns] = motion.positions
-        result = project_trajectory(
-            robot, Trajectory(motion.times, full, robot.joint_names), margin=PROJECTION_MARGIN
-        )
-        projected = result.trajectory.select(robot.joint_names).positions
-        return Trajectory(result.trajectory.times, projected[:, columns], self.joint_names)
+        """Make ``motion`` feasible with the trajectory projection, the robot's other joints held at its
+        ``neutral`` posture. ``project_motion`` verifies what it returns and raises ``InfeasibleError``
+        when it cannot."""
+        result = project_motion(self._projection_robot(), motion, hold="neutral", margin=PROJECTION_MARGIN)
+        return result.trajectory
 
     # ------------------------------------------------------------------------------ persist
     def save(self, path: PathLike) -> None:
