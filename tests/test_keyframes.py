@@ -162,3 +162,24 @@ def test_at_and_sample_reject_bad_input() -> None:
         m.at(3.5)
     with pytest.raises(InvalidInputError, match="rate_hz must be a finite number > 0"):
         m.sample(0.0)
+
+
+def test_public_functions_check_their_arguments() -> None:
+    """Issue 12: every argument of the keyframe functions is checked at the edge (InvalidInputError
+    naming it), including a spline whose coefficients would overflow."""
+    motion = KeyframeMotion(TIMES, POSTURES, NAMES)
+    cases = [
+        (lambda: KeyframeMotion(TIMES, POSTURES, NAMES, interpolation=None), "interpolation"),
+        (lambda: KeyframeMotion.from_trajectory(None), "trajectory must be a kinesynth Trajectory"),
+        (lambda: KeyframeMotion.from_trajectory(POSTURES), "trajectory"),
+        (lambda: minimum_jerk_blend("x"), "tau"),
+        (lambda: minimum_jerk_blend(None), "tau"),
+        (lambda: minimum_jerk_blend(np.nan), "tau"),
+        (lambda: minimum_jerk_blend([0.5, 1.5]), r"tau must lie in \[0, 1\].*got 1.5"),
+        (lambda: motion.sample("10"), "rate_hz"),
+        (lambda: motion.at(None), "t "),
+        (lambda: KeyframeMotion([0.0, 1e308, 1.7e308], np.zeros((3, len(NAMES))), NAMES), "overflows"),
+    ]
+    for call, message in cases:
+        with pytest.raises(InvalidInputError, match=message):
+            call()

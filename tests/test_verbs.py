@@ -6,6 +6,8 @@ Examples come from the simulated teacher (kinesynth.synthesis.demonstrations) on
 from __future__ import annotations
 
 import itertools
+import json
+import time
 import warnings
 
 import numpy as np
@@ -396,3 +398,134 @@ def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
         raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)
         motion = verb.generate(infeasible_query(adverbs), 20.0, project=True)
     check_feasible(teacher.robot, raw, motion)
+
+
+# ----------------------------------------------------------------------------- hostile input (issue 12)
+def saved_verb(teacher: Demonstrator, reach, tmp_path) -> tuple[Verb, bytes]:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=100)
+    verb.save(tmp_path / "good.npz")
+    return verb, (tmp_path / "good.npz").read_bytes()
+
+
+def rewritten(tmp_path, good: bytes, header: dict | None = None, **arrays: np.ndarray) -> bytes:
+    """The verb file ``good`` with some header fields or arrays replaced (a well-formed archive)."""
+    (tmp_path / "in.npz").write_bytes(good)
+    with np.load(tmp_path / "in.npz", allow_pickle=False) as data:
+        content = {key: data[key] for key in data.files}
+    meta = json.loads(str(content["meta"]))
+    meta.update(header or {})
+    content.update(arrays, meta=np.array(json.dumps(meta)))
+    np.savez(tmp_path / "out.npz", **content)
+    return (tmp_path / "out.npz").read_bytes()
+
+
+def test_corrupt_verb_files_raise_verb_file_errors(teacher: Demonstrator, reach, tmp_path) -> None:
+    """Issue 12 item 8: truncated, corrupted in the middle, zip magic then garbage, plain garbage, NaN
+    coefficients, an all-zero scale, duplicate joint names: each a VerbFileError saying what is wrong."""
+    verb, good = saved_verb(teacher, reach, tmp_path)
+    middle = bytearray(good)
+    offset = good.find(b"coefficients.npy") + 300  # inside that member's data: its CRC-32 no longer matches
+    middle[offset] ^= 0xFF
+    coefficients = np.array(verb.coefficients)
+    coefficients[2, 7] = np.nan
+    joint_names = list(verb.joint_names)
+    joint_names[3] = joint_names[1]
+    cases = {
+        "truncated": (good[: len(good) // 2], "damaged or truncated"),
+        "crc": (bytes(middle), "CRC-32"),
+        "zip magic": (b"PK\x03\x04garbage", "damaged or truncated"),
+        "garbage": (b"this is no verb" * 10, "NPZ \\(zip\\) archive, this file starts with b'this'"),
+        "nan": (rewritten(tmp_path, good, coefficients=coefficients), r"'coefficients' has nan at \[2, 7\]"),
+        "zero scale": (rewritten(tmp_path, good, scale=np.zeros(3)), "'scale' has 0.0 .* must be > 0"),
+        "joints": (
+            rewritten(tmp_path, good, {"joint_names": joint_names}),
+            f"names {joint_names[1]!r} twice",
+        ),
+        "short grid": (rewritten(tmp_path, good, grid=np.array([0])), "'grid' must start at 0"),
+        "kept": (rewritten(tmp_path, good, {"report": {**verb.report.to_dict(), "kept": [0, 9]}}), "kept"),
+    }
+    for label, (content, message) in cases.items():
+        path = tmp_path / f"{label}.npz"
+        path.write_bytes(content)
+        with pytest.raises(VerbFileError, match=message) as caught:
+            Verb.load(path)
+        assert str(path) in str(caught.value) and "pickle" not in str(caught.value), label
+    loaded = Verb.load(tmp_path / "good.npz")  # the untouched file still loads
+    np.testing.assert_array_equal(loaded.coefficients, verb.coefficients)
+    with pytest.raises(InvalidInputError, match="path"):
+        Verb.load(None)
+
+
+def test_absurd_adverbs_and_sizes_are_refused_before_work(teacher: Demonstrator, reach) -> None:
+    """Issue 12 item 9: adverbs of 1e9 give an infinite extrapolated duration: a clear error naming the
+    adverbs (not OverflowError); num_points=10**7 is refused at once, saying how to stay under the cap."""
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=100)
+    for query in ([1e9] * 3, [1e300] * 3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", KinesynthWarning)
+            warnings.simplefilter("error", RuntimeWarning)  # no NumPy overflow chatter either
+            with pytest.raises(
+                InvalidInputError, match=r"adverbs \[1[0-9e.+]+, .*more than the 10,000,000 samples"
+            ):
+                verb.generate(query, project=False)
+            with pytest.raises(InvalidInputError, match="adverbs"):
+                verb.generate_many([query], project=False)
+    start = time.perf_counter()
+    with pytest.raises(
+        InvalidInputError, match=r"num_points must be at most 100,000, got 10,000,000; .*1000"
+    ):
+        Verb.fit(examples, adverbs, robot=teacher.robot, num_points=10**7)
+    assert time.perf_counter() - start < 1.0  # checked before segmentation and allocation
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda v, a: v.generate(a, rate_hz="100", project=False), "rate_hz"),
+        (lambda v, a: v.generate(a, rate_hz=np.nan, project=False), "rate_hz"),
+        (lambda v, a: v.generate(a, duration=-1.0, project=False), "duration"),
+        (lambda v, a: v.generate(a, project="no"), "project"),
+        (lambda v, a: v.generate(["a", "b", "c"], project=False), "adverbs"),
+        (lambda v, a: v.generate([[1, 2], [3]], project=False), "adverbs"),
+        (lambda v, a: v.generate_many(a[None], duration=np.inf, project=False), "duration"),
+        (lambda v, a: v.evaluate([np.nan, 0.0, 0.0]), "adverbs"),
+        (lambda v, a: v.hull_distance("far"), "adverbs"),
+        (lambda v, a: v.nearest_in_hull(None), "adverbs"),
+        (lambda v, a: v.save(3), "path"),
+    ],
+)
+def test_every_verb_method_checks_its_arguments(teacher: Demonstrator, reach, call, message: str) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=50)
+    with pytest.raises(InvalidInputError, match=message):
+        call(verb, adverbs.mean(axis=0))
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"mode": None}, "mode"),
+        ({"kernel": 3}, "kernel"),
+        ({"num_points": 2.5}, "num_points"),
+        ({"num_points": "1000"}, "num_points"),
+        ({"width": np.nan}, "width"),
+        ({"smoothing": None}, "smoothing"),
+        ({"smoothing": -1.0}, "smoothing"),
+        ({"scale": [1.0, 0.0, 1.0]}, "scale"),
+        ({"scale": "minmax"}, "scale"),
+        ({"segmentation": {"prominence": 0.1}}, "segmentation"),
+        ({"keytimes": "0 1"}, "keytimes"),
+        ({"keytimes": [["a", "b"]] * 6}, r"keytimes\[0\]"),
+        ({"chain": [1, 2]}, r"chain\[0\]"),
+        ({"joint_names": ["a", "a"]}, "joint_names"),
+        ({"name": None}, "name"),
+        ({"robot": "isac_arm"}, "robot"),
+    ],
+)
+def test_fit_checks_every_argument(teacher: Demonstrator, reach, options: dict, message: str) -> None:
+    examples, adverbs = reach
+    kwargs = {"robot": teacher.robot, **options}
+    with pytest.raises(InvalidInputError, match=message):
+        Verb.fit(examples, adverbs, **kwargs)

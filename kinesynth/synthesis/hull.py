@@ -74,8 +74,9 @@ class PointHull:
         return out
 
     def distance(self, z: FloatArray) -> FloatArray:
-        """Distance (M,) of each row of ``z`` from the hull (0 inside)."""
-        return np.linalg.norm(z - self.nearest(z), axis=1)
+        """Distance (M,) of each row of ``z`` from the hull (0 inside; inf beyond float range)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.linalg.norm(z - self.nearest(z), axis=1)
 
     def farthest_outside(self, z: FloatArray, tolerance: float = 1e-6) -> Outside | None:
         """The row of ``z`` farthest outside the hull, or None when every row is within ``tolerance``.
@@ -88,10 +89,12 @@ class PointHull:
             return None
         count = int(candidates.size)
         if count > 1 and self.normals is not None and self.offsets is not None:
-            violation = (z[candidates] @ self.normals + self.offsets).max(axis=1)
+            with np.errstate(over="ignore", invalid="ignore"):
+                violation = (z[candidates] @ self.normals + self.offsets).max(axis=1)
             candidates = candidates[[int(np.argmax(violation))]]
         nearest = self.nearest(z[candidates])
-        distance = np.linalg.norm(z[candidates] - nearest, axis=1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            distance = np.linalg.norm(z[candidates] - nearest, axis=1)
         k = int(np.argmax(distance))
         if distance[k] <= tolerance:
             return None

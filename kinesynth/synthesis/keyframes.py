@@ -18,10 +18,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
+from kinesynth.errors import InvalidInputError
 from kinesynth.trajectory import (
     FloatArray,
     Trajectory,
-    check_kind,
     check_query_times,
     linear_interpolate,
     segment_index,
@@ -30,16 +30,27 @@ from kinesynth.trajectory import (
     validate_positions,
     validate_times,
 )
+from kinesynth.validation import check_array, check_choice, describe
 
 __all__ = ["KEYFRAME_INTERPOLATIONS", "KeyframeMotion", "minimum_jerk_blend"]
 
 KEYFRAME_INTERPOLATIONS = ("linear", "cubic", "minimum_jerk")
 
 
-def minimum_jerk_blend(tau: ArrayLike) -> FloatArray:
-    """The minimum-jerk phase ``s(τ) = 10τ³ - 15τ⁴ + 6τ⁵`` for ``τ`` in [0, 1]."""
-    tau = np.asarray(tau, dtype=np.float64)
+def _blend(tau: FloatArray) -> FloatArray:
     return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+
+
+def minimum_jerk_blend(tau: ArrayLike) -> FloatArray:
+    """The minimum-jerk phase ``s(τ) = 10τ³ - 15τ⁴ + 6τ⁵`` (Flash & Hogan 1985) for ``τ`` in [0, 1]."""
+    phase = check_array(tau, "tau", finite=False)
+    outside = np.flatnonzero(~((phase >= 0.0) & (phase <= 1.0)))  # NaN too
+    if outside.size:
+        raise InvalidInputError(
+            f"tau must lie in [0, 1] (the phase of a segment); got {float(phase.flat[outside[0]])!r} "
+            f"({outside.size} of {phase.size} values outside)"
+        )
+    return _blend(phase)
 
 
 class KeyframeMotion:
@@ -57,15 +68,34 @@ class KeyframeMotion:
         t = validate_times(times, item="keyframe", min_samples=2)
         names = validate_joint_names(joint_names)
         q = validate_positions(postures, t, names, field="postures", item="keyframe")
-        self._interpolation = check_kind(interpolation, KEYFRAME_INTERPOLATIONS, field="interpolation")
+        self._interpolation = check_choice(interpolation, "interpolation", KEYFRAME_INTERPOLATIONS)
         t.setflags(write=False)
         q.setflags(write=False)
         self._times, self._postures, self._names = t, q, names
-        self._spline = CubicSpline(t, q, axis=0, bc_type="clamped") if interpolation == "cubic" else None
+        self._spline = self._cubic(t, q) if interpolation == "cubic" else None
+
+    @staticmethod
+    def _cubic(t: FloatArray, q: FloatArray) -> CubicSpline:
+        """The clamped cubic spline through the keyframes; refused when its coefficients overflow."""
+        with np.errstate(all="ignore"):
+            try:
+                spline = CubicSpline(t, q, axis=0, bc_type="clamped")
+            except ValueError:
+                spline = None
+        if spline is None or not np.all(np.isfinite(spline.c)):
+            raise InvalidInputError(
+                f"the cubic spline through these keyframes overflows (times {describe(t.tolist())}, postures "
+                f"up to {float(np.abs(q).max())!r}); use times and postures of physical size (s, rad, m)"
+            )
+        return spline
 
     @classmethod
     def from_trajectory(cls, trajectory: Trajectory, interpolation: str = "cubic") -> KeyframeMotion:
         """Keyframes at every sample of ``trajectory``."""
+        if not isinstance(trajectory, Trajectory):
+            raise InvalidInputError(
+                f"trajectory must be a kinesynth Trajectory, got {type(trajectory).__name__} {describe(trajectory)}"
+            )
         return cls(trajectory.times, trajectory.positions, trajectory.joint_names, interpolation)
 
     def to_trajectory(self) -> Trajectory:
@@ -127,7 +157,7 @@ class KeyframeMotion:
 
     def _minimum_jerk(self, q: FloatArray) -> FloatArray:
         idx, tau = segment_index(self._times, q)
-        s = minimum_jerk_blend(tau)[..., None]
+        s = _blend(tau)[..., None]
         a, b = self._postures[idx], self._postures[idx + 1]
         # Convex combination, exact at both keyframes; clipping removes rounding overshoot.
         return np.clip((1.0 - s) * a + s * b, np.minimum(a, b), np.maximum(a, b))

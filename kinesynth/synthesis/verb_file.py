@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 import zlib
 from collections.abc import Callable
@@ -30,7 +31,7 @@ import numpy as np
 from kinesynth.errors import InvalidInputError, KinesynthError
 from kinesynth.io import atomic_write
 from kinesynth.trajectory import FloatArray, PathLike
-from kinesynth.validation import check_names
+from kinesynth.validation import check_names, describe
 
 __all__ = [
     "ARRAYS",
@@ -68,15 +69,22 @@ class VerbFileError(KinesynthError):
     """A verb file could not be read or written."""
 
 
+def check_path(path: object) -> Path:
+    """``path`` as a ``Path`` (a ``str`` or ``os.PathLike``, not empty)."""
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike) or not str(path):
+        raise InvalidInputError(f"path must be a file path (str or os.PathLike), got {describe(path)}")
+    return Path(path)
+
+
 def write_verb_file(path: PathLike, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
     """Write ``header`` (JSON-serialisable) and ``arrays`` to one NPZ file, atomically."""
     content = {"meta": np.array(json.dumps(header)), **arrays}
-    atomic_write(Path(path), lambda fh: np.savez(fh, **content))
+    atomic_write(check_path(path), lambda fh: np.savez(fh, **content))
 
 
 def read_verb_file(path: PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The header and arrays of a verb file, checked (see the module notes); ``VerbFileError`` otherwise."""
-    file = Path(path)
+    file = check_path(path)
     if not file.is_file():
         raise VerbFileError(f"{file}: no such file")
     arrays = _read_archive(file)
@@ -190,7 +198,7 @@ def _real(arrays: dict[str, np.ndarray], key: str, ndim: int, integer: bool = Fa
     if not np.all(np.isfinite(values)):
         index = tuple(int(i) for i in np.argwhere(~np.isfinite(values))[0])
         raise InvalidInputError(
-            f"array {key!r} has {values[index]!r} at {list(index)}; every entry must be finite"
+            f"array {key!r} has {float(values[index])!r} at {list(index)}; every entry must be finite"
         )
     return values
 
@@ -205,7 +213,9 @@ def _shape(key: str, values: np.ndarray, expected: tuple[int, ...]) -> None:
 def _positive(key: str, values: np.ndarray) -> None:
     if not np.all(values > 0):
         k = int(np.argmin(values))
-        raise InvalidInputError(f"array {key!r} has {values.flat[k]!r} at [{k}]; every entry must be > 0")
+        raise InvalidInputError(
+            f"array {key!r} has {float(values.flat[k])!r} at [{k}]; every entry must be > 0"
+        )
 
 
 def _check_arrays(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:

@@ -732,6 +732,15 @@ class Verb:
         robot = _check_robot(robot)
         header, arrays = read_verb_file(path)
         try:
+            if not isinstance(header["report"], dict):
+                raise TypeError("header field 'report' must be an object")
+            missing = [
+                k
+                for k in ("kept", "dropped", "keytime_counts", "keytimes", "num_keytimes")
+                if k not in header["report"]
+            ]
+            if missing:
+                raise KeyError(f"the report lacks field(s) {missing}")
             report = FitReport.from_dict(header["report"])
             regressor = RadialBasisRegressor.from_arrays(
                 kernel=header["kernel"],
@@ -752,7 +761,9 @@ class Verb:
                 robot=robot,
                 robot_name=header["robot"] if robot is None else robot.name,
             )
-        except (KeyError, TypeError, ValueError, InvalidInputError) as err:
+        except KeyError as err:
+            raise VerbFileError(f"{path}: invalid verb file: {err.args[0]}") from None
+        except (TypeError, ValueError, InvalidInputError) as err:
             raise VerbFileError(f"{path}: invalid verb file: {err}") from None
         kept = set(report.kept)
         if (
