@@ -9,6 +9,7 @@ average of the continuous quantity, so it is within a limit whenever the continu
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -24,6 +25,7 @@ from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
 from kinesynth.solvers.timing import api as timing_api
+from kinesynth.solvers.timing import refinement as timing_refinement
 from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
 
 RTOL = timing.VERIFY_RTOL
@@ -304,8 +306,9 @@ def test_fallback_scale_slows_down_uniformly(isac: ks.Robot, monkeypatch: pytest
 def test_verification_refuses_a_trajectory_over_the_limits(
     isac: ks.Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # Without the uniform slowdown that removes TOPP-RA's excess between grid points, a coarse grid
-    # gives a trajectory over the limits: verification must refuse it.
+    # Without grid refinement and the uniform slowdown that remove TOPP-RA's excess between grid points,
+    # a coarse grid gives a trajectory over the limits: verification must refuse it.
+    monkeypatch.setattr(timing_refinement, "REFINE_ROUNDS", 0)
     monkeypatch.setattr(timing_api, "kinematic_stretch", lambda problem, measured: 1.0)
     with pytest.raises(InfeasibleError, match="fails verification"):
         ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
@@ -442,10 +445,29 @@ def test_finite_difference_jerk_of_a_cubic() -> None:
     np.testing.assert_allclose(finite_difference_jerk(t, q), finite_difference_jerk(0.01, q))
 
 
-def test_warns_when_the_grid_is_too_coarse(isac: ks.Robot) -> None:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        out = ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
-    assert any("more grid_points" in str(w.message) for w in caught)
+def test_a_coarse_grid_is_refined_instead_of_slowed_down(isac: ks.Robot) -> None:
+    # 12 grid points for 8 waypoints: TOPP-RA alone exceeds the limits between grid points; refinement
+    # enforces them there, so no uniform slowdown (beyond rounding to whole periods) and no warning.
+    waypoints = random_waypoints(isac, 0, 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = time_parameterize_detailed(isac, waypoints, grid_points=12)
+    assert result.grid_size > 12
+    assert result.duration <= result.toppra_duration + 1.0 / 100.0 + 1e-9
+    rv, ra = fd_ratios(isac, result.trajectory)
+    assert rv <= 1 + RTOL and ra <= 1 + RTOL
+
+
+def test_warns_with_working_advice_when_refinement_is_cut_short(
+    isac: ks.Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(timing_refinement, "REFINE_ROUNDS", 2)
+    waypoints = random_waypoints(isac, 0, 8)
+    with pytest.warns(KinesynthWarning, match=r"slowed down uniformly.*pass grid_points=(\d+)") as caught:
+        out = ks.time_parameterize(isac, waypoints, grid_points=12)
     rv, ra = fd_ratios(isac, out)
     assert rv <= 1 + RTOL and ra <= 1 + RTOL
+    advised = int(re.search(r"pass grid_points=(\d+)", str(caught[0].message)).group(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # following the advice removes the warning
+        ks.time_parameterize(isac, waypoints, grid_points=advised)

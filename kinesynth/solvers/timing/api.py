@@ -14,19 +14,21 @@ from numpy.typing import ArrayLike, NDArray
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.model import Robot
 from kinesynth.solvers.jerk import acceleration_spread, box_smooth, box_window, finite_difference_jerk
-from kinesynth.solvers.timing.constraints import solve_toppra
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
-from kinesynth.solvers.timing.path import make_grid
-from kinesynth.solvers.timing.problem import build_problem, jerk_limits, warn
+from kinesynth.solvers.timing.path import GRID_MAX_POINTS, make_grid
+from kinesynth.solvers.timing.problem import TimingProblem, build_problem, jerk_limits, warn
+from kinesynth.solvers.timing.refinement import Refined, limit_ratios, refine
 from kinesynth.solvers.timing.verification import (
     LimitCheck,
+    check_sample_count,
     kinematic_stretch,
     measure,
     measure_law,
     torque_stretch,
     verify,
+    where,
 )
-from kinesynth.trajectory import MAX_SAMPLES, Trajectory
+from kinesynth.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -72,15 +74,28 @@ class TimingResult:
         return max(check.ratio for check in checks)
 
 
-def _round_to_period(law: Any, factor: float, period: float) -> Any:
+def _round_to_period(law: Any, factor: float, period: float, joints: int) -> Any:
     """``law`` stretched by at least ``factor`` so that its duration is a whole number of periods."""
+    check_sample_count(law.duration * factor, period, joints)
     steps = max(1, math.ceil(law.duration * factor / period - 1e-9))
-    if steps > MAX_SAMPLES:
-        raise InvalidInputError(
-            f"the timed motion lasts {law.duration * factor:.6g} s: more than {MAX_SAMPLES} samples at the "
-            "requested rate; use a lower rate_hz"
-        )
     return Stretched(law, steps * period / law.duration)
+
+
+def _repair_warning(problem: TimingProblem, refined: Refined, needed: float) -> str:
+    """The warning for a slowdown that grid refinement could not avoid, with advice that helps."""
+    ratio = limit_ratios(problem, refined.measured)
+    s = float(refined.measured.s[int(np.argmax(ratio))])
+    advice = {
+        "rounds": f"a finer starting grid would: pass grid_points={min(2 * refined.grid.size, GRID_MAX_POINTS)}",
+        "size": f"the grid reached its cap of {GRID_MAX_POINTS} points; smooth or resample the path there",
+        "solve": "TOPP-RA failed on the refined grid; smooth or resample the path there",
+    }.get(refined.stopped, "")
+    return (
+        f"TOPP-RA's timing exceeds the limits between grid points by up to {float(ratio.max()):.4g}× at "
+        f"s={s:.6g} ({where(problem, s)}) after {refined.rounds} rounds of grid refinement "
+        f"({refined.grid.size} points); slowed down uniformly by {needed:.4g}"
+        + (f"; {advice}" if advice else "")
+    )
 
 
 def time_parameterize_detailed(
@@ -119,8 +134,11 @@ def time_parameterize_detailed(
 
     reason = None
     toppra_duration: float | None = None
+    refined: Refined | None = None
     try:
-        law: Any = solve_toppra(problem, grid)
+        refined = refine(problem, grid)
+        law: Any = refined.law
+        grid = refined.grid
         method = "keep_timing" if problem.demo is not None else "toppra"
         toppra_duration = law.duration
         minimum = 1.0
@@ -136,7 +154,7 @@ def time_parameterize_detailed(
     # Remove any excess between grid points by a uniform slowdown, rounded to whole periods; the output
     # samples move with it, so measure again until nothing exceeds (one or two rounds in practice).
     needed = 1.0
-    measured = measure_law(problem, law)
+    measured = refined.measured if refined is not None else measure_law(problem, law)
     for round_index in range(_REPAIR_ROUNDS):
         try:
             k = torque_stretch(problem, measured, kinematic_stretch(problem, measured))
@@ -151,13 +169,10 @@ def time_parameterize_detailed(
         elif k <= 1.0 + 1e-9:
             break
         needed *= max(k, 1.0)
-        law = _round_to_period(law, k, period)
+        law = _round_to_period(law, k, period, len(problem.names))
         measured = measure_law(problem, law)
-    if method != "scale" and needed > 1.0 + REPAIR_WARNING:
-        warn(
-            f"TOPP-RA's timing exceeds the limits between grid points; slowed down uniformly by {needed:.4g} "
-            "(more grid_points would avoid this)"
-        )
+    if refined is not None and needed > 1.0 + REPAIR_WARNING:
+        warn(_repair_warning(problem, refined, needed))
     velocity, acceleration, torque_check = verify(problem, measured, start)
     steps = round(law.duration / period)
     sample_times = np.arange(steps + 1) * period
@@ -185,7 +200,7 @@ def time_parameterize_detailed(
             k = torque_stretch(problem, sm, 1.0)
             if k <= 1.0 + 1e-9:
                 break
-            law = _round_to_period(law, k, period)
+            law = _round_to_period(law, k, period, len(problem.names))
         else:
             raise InfeasibleError(
                 f"the jerk smoothing pass could not keep the torques within limits in {_SMOOTHING_ROUNDS} rounds",

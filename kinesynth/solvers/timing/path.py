@@ -5,7 +5,7 @@ Steps 1 and 2 of the method in :mod:`kinesynth.solvers.timing`.
 
 from __future__ import annotations
 
-import numbers
+import math
 from typing import Any
 
 import numpy as np
@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PchipInterpolator
 
 from kinesynth.errors import InvalidInputError
+from kinesynth.validation import check_count
 
 FloatArray = NDArray[np.float64]
 
@@ -76,47 +77,71 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         return np.maximum(np.abs(start), np.abs(end)).max(axis=1)
 
 
-def make_grid(path: JointPath, grid_points: int | None = None) -> FloatArray:
-    """The TOPP-RA grid over [0, L]; every waypoint is a grid point when there are enough points.
+def grid_demand(path: JointPath) -> FloatArray:
+    """Grid intervals each waypoint interval needs (fractional): ½·max|p''|·Δs² <= GRID_ERROR and
+    Δs <= GRID_STEP, the larger of both; the local density of a grid chosen from the path's geometry."""
+    lengths = np.diff(path.knots)
+    by_error = lengths * np.sqrt(0.5 * path.curvature_bound() / GRID_ERROR)
+    return np.maximum(lengths / GRID_STEP, by_error)
 
-    ``grid_points=None``: each waypoint interval split so that ½·max|p''|·Δs² <= GRID_ERROR and
-    Δs <= GRID_STEP, with at least GRID_MIN_POINTS points in all. ``grid_points=N``: exactly N points,
-    the waypoints and the rest spread over the intervals in proportion to their length (uniform in s
-    if N is smaller than the number of waypoints).
+
+def make_grid(path: JointPath, grid_points: int | None = None) -> FloatArray:
+    """The initial TOPP-RA grid over [0, L], chosen from the path's geometry (:func:`grid_demand`).
+
+    ``grid_points=None``: when the path has few enough waypoints (the grid fits in GRID_MAX_POINTS),
+    every waypoint is a grid point and each waypoint interval is split into ``ceil(demand)`` equal parts,
+    with at least GRID_MIN_POINTS points in all. A longer, densely sampled path gets
+    ``ceil(Σ demand) + 1`` points (at least GRID_MIN_POINTS, at most GRID_MAX_POINTS) equidistributed
+    in the demand and moved onto the nearest waypoints: its density follows the path's bends, not its
+    sample count. ``grid_points=N``: N points; the waypoints and the rest spread in proportion to
+    length when N is at least the number of waypoints, else N points equidistributed in half demand,
+    half length. Either way the timing refines the grid where the limits are exceeded between grid
+    points (:mod:`kinesynth.solvers.timing.refinement`), so N is a starting size.
     """
     lengths = np.diff(path.knots)
+    demand = grid_demand(path)
     if grid_points is None:
-        by_error = lengths * np.sqrt(0.5 * path.curvature_bound() / GRID_ERROR)
-        pieces = np.maximum.reduce([np.ceil(lengths / GRID_STEP), np.ceil(by_error), np.ones_like(lengths)])
+        pieces = np.maximum(np.ceil(demand), 1.0)
         if pieces.sum() + 1 < GRID_MIN_POINTS:
             pieces = np.ceil(pieces * (GRID_MIN_POINTS - 1) / pieces.sum())
-        pieces = pieces.astype(int)
-        if pieces.sum() + 1 > GRID_MAX_POINTS:
-            raise InvalidInputError(
-                f"the path would need {int(pieces.sum() + 1)} grid points, more than {GRID_MAX_POINTS}; "
-                "pass grid_points= to choose fewer"
-            )
-    else:
-        if (
-            isinstance(grid_points, bool)
-            or not isinstance(grid_points, numbers.Integral)
-            or not (3 <= int(grid_points) <= GRID_MAX_POINTS)
-        ):
-            raise InvalidInputError(
-                f"grid_points must be None (automatic) or an integer in [3, {GRID_MAX_POINTS}], got {grid_points!r}"
-            )
-        count = int(grid_points)
-        if count < path.knots.size:
-            grid = np.linspace(0.0, path.length, count)
-            grid[-1] = path.length
-            return grid
-        # Largest-remainder allocation of count - 1 intervals, at least one per waypoint interval.
-        share = lengths / path.length * (count - 1)
-        pieces = np.maximum(np.floor(share), 1).astype(int)
-        while pieces.sum() < count - 1:
-            pieces[int(np.argmax(share - pieces))] += 1
-        while pieces.sum() > count - 1:
-            pieces[int(np.argmax(np.where(pieces > 1, pieces - share, -np.inf)))] -= 1
+        if pieces.sum() + 1 <= GRID_MAX_POINTS:
+            return _split(path, pieces.astype(int))
+        count = int(min(GRID_MAX_POINTS, max(GRID_MIN_POINTS, math.ceil(float(demand.sum())) + 1)))
+        return _equidistributed(path, demand / demand.sum() + lengths / path.length, count)
+    count = check_count(
+        grid_points,
+        "grid_points",
+        minimum=3,
+        maximum=GRID_MAX_POINTS,
+        advice="pass grid_points=None for a grid chosen from the path's geometry",
+    )
+    if count < path.knots.size:
+        return _equidistributed(path, demand / demand.sum() + lengths / path.length, count)
+    # Largest-remainder allocation of count - 1 intervals, at least one per waypoint interval.
+    share = lengths / path.length * (count - 1)
+    pieces = np.maximum(np.floor(share), 1).astype(int)
+    while pieces.sum() < count - 1:
+        pieces[int(np.argmax(share - pieces))] += 1
+    while pieces.sum() > count - 1:
+        pieces[int(np.argmax(np.where(pieces > 1, pieces - share, -np.inf)))] -= 1
+    return _split(path, pieces)
+
+
+def _split(path: JointPath, pieces: NDArray[np.intp]) -> FloatArray:
+    """Every waypoint, and waypoint interval k split into ``pieces[k]`` equal parts."""
     starts, ends = path.knots[:-1], path.knots[1:]
     parts = [a + (b - a) * np.arange(c) / c for a, b, c in zip(starts, ends, pieces, strict=True)]
     return np.concatenate([*parts, [path.length]])
+
+
+def _equidistributed(path: JointPath, weights: FloatArray, count: int) -> FloatArray:
+    """``count`` points with equal shares of ``weights`` (> 0, one per waypoint interval, spread evenly
+    within it) between them, each moved to the nearest waypoint; ends included, duplicates merged."""
+    cumulative = np.concatenate([[0.0], np.cumsum(weights)])
+    targets = np.interp(np.linspace(0.0, cumulative[-1], count), cumulative, path.knots)
+    knots = path.knots
+    right = np.clip(np.searchsorted(knots, targets), 1, knots.size - 1)
+    nearest = np.where(targets - knots[right - 1] <= knots[right] - targets, right - 1, right)
+    grid = np.unique(np.concatenate([[0.0], knots[nearest], [path.length]]))
+    grid[-1] = path.length
+    return grid

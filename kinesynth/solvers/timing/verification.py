@@ -14,14 +14,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kinesynth.errors import InfeasibleError
+from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.solvers.timing.laws import Motion
 from kinesynth.solvers.timing.problem import TimingProblem
+from kinesynth.trajectory import MAX_SAMPLES
 
 FloatArray = NDArray[np.float64]
 
 #: Relative tolerance of the final verification against the limits.
 VERIFY_RTOL = 1e-3
+#: Largest output: samples × joints (the check points hold several arrays of that size).
+MAX_VALUES = 20_000_000
 
 
 @dataclass(frozen=True)
@@ -58,19 +61,37 @@ def measure(
     return Measured(times, s, q, qd, qdd, g, d)
 
 
-def check_times(law: Any, period: float) -> FloatArray:
+def check_sample_count(duration: float, period: float, joints: int) -> int:
+    """The number of output samples of a motion lasting ``duration``, checked against the caps
+    (``MAX_SAMPLES`` samples, ``MAX_VALUES`` samples × joints) before anything of that size exists."""
+    count = duration / period + 1.0
+    if not math.isfinite(count) or count > MAX_SAMPLES or count * joints > MAX_VALUES:
+        cap = min(MAX_SAMPLES, MAX_VALUES // max(joints, 1))
+        raise InvalidInputError(
+            f"the timed motion lasts {duration:.6g} s: {count:.4g} samples at rate_hz={1.0 / period:.6g} for "
+            f"{joints} joints, more than the {cap:,} samples allowed ({MAX_VALUES:,} values); use a "
+            f"rate_hz of at most {max(cap - 1, 1) / duration:.6g}, or larger velocity/acceleration scales"
+        )
+    return math.floor(duration / period + 1e-9) + 1
+
+
+def check_times(law: Any, period: float, joints: int) -> FloatArray:
     """Where the limits are verified: the output sample times, every breakpoint of the time law (the
-    TOPP-RA grid points, where the path acceleration switches) and both sides of every time where p''
-    or s̈ jumps inside an interval (waypoints between grid points; the demonstration's samples)."""
+    TOPP-RA grid points, where the path acceleration switches), the quarter points between consecutive
+    breakpoints (where TOPP-RA does not constrain the motion) and both sides of every time where p'' or
+    s̈ jumps inside an interval (waypoints between grid points; the demonstration's samples)."""
     duration = float(law.duration)
-    samples = np.arange(math.floor(duration / period + 1e-9) + 1) * period
+    samples = np.arange(check_sample_count(duration, period, joints)) * period
     eps = 1e-9 * max(1.0, duration)
-    points = np.concatenate([samples, [duration], law.breakpoints, law.jumps - eps])
+    breakpoints = np.unique(np.concatenate([[0.0, duration], law.breakpoints]))
+    steps = np.diff(breakpoints)
+    inner = [breakpoints[:-1] + f * steps for f in (0.25, 0.5, 0.75)]
+    points = np.concatenate([samples, breakpoints, *inner, law.jumps - eps])
     return np.unique(np.clip(points, 0.0, duration))
 
 
 def measure_law(problem: TimingProblem, law: Any) -> Measured:
-    times = check_times(law, problem.period)
+    times = check_times(law, problem.period, len(problem.names))
     q, qd, qdd, s = Motion(problem.path, law).evaluate(times)
     return measure(problem, times, q, qd, qdd, s)
 

@@ -1,0 +1,113 @@
+"""Grid refinement: the limits enforced between TOPP-RA's grid points.
+
+TOPP-RA constrains the motion at its grid points only (step 3 of :mod:`kinesynth.solvers.timing`).
+Between two grid points the path acceleration s̈ = u is constant and x = ṡ² is linear in s, so the joint
+acceleration q̈ = p''(s) x + p'(s) u is a polynomial in s whose coefficients change with the path's
+third derivative (and jumps at waypoints inside the interval); where the path bends quickly it can
+exceed a limit well inside an interval whose ends are within it (TOPP-RA's discretisation error).
+
+Refinement removes that error instead of slowing the whole motion down: after each solve the motion is
+verified at the check points (:func:`~kinesynth.solvers.timing.verification.check_times`); every grid
+interval holding a point over a limit by more than ``REFINE_RTOL`` gets two new grid points, the worst
+point (moved onto a waypoint inside the interval when one is near, where p'' jumps) and the interval's
+midpoint, and TOPP-RA runs again on the refined grid. As the interval shrinks, the excess inside it
+shrinks quadratically, so a few rounds suffice; what remains (at most ``REFINE_RTOL`` after convergence)
+is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds or at
+``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kinesynth.errors import InfeasibleError
+from kinesynth.solvers.timing.constraints import solve_toppra
+from kinesynth.solvers.timing.laws import ConstAccelLaw
+from kinesynth.solvers.timing.path import GRID_MAX_POINTS
+from kinesynth.solvers.timing.problem import TimingProblem
+from kinesynth.solvers.timing.verification import Measured, measure_law
+
+FloatArray = NDArray[np.float64]
+
+#: Refine where a limit is exceeded by more than this (relative).
+REFINE_RTOL = 1e-4
+REFINE_ROUNDS = 8
+#: A new grid point keeps at least this fraction of its interval from both ends.
+MIN_SPLIT = 0.1
+
+
+@dataclass(frozen=True)
+class Refined:
+    """The last TOPP-RA solution, its grid, its measurement, and the refinement rounds run."""
+
+    law: ConstAccelLaw
+    grid: FloatArray
+    measured: Measured
+    rounds: int
+    #: Why refinement stopped with limits still exceeded ("" when they hold): "rounds", "size" or "solve".
+    stopped: str
+
+
+def limit_ratios(problem: TimingProblem, m: Measured) -> FloatArray:
+    """Largest |value| / limit over joints and kinds (velocity, acceleration, torque) per check point."""
+    ratio = np.maximum(
+        np.max(np.abs(m.qd) / problem.velocity, axis=1), np.max(np.abs(m.qdd) / problem.acceleration, axis=1)
+    )
+    if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
+        ratio = np.maximum(ratio, np.max(np.abs(m.gravity + m.dynamic) / problem.effort, axis=1))
+    return ratio
+
+
+def refinement_points(
+    path_knots: FloatArray, grid: FloatArray, s: FloatArray, ratio: FloatArray
+) -> FloatArray:
+    """New grid points: per grid interval holding a ratio over 1 + REFINE_RTOL, its worst point (on the
+    nearest waypoint inside the interval when that is within a quarter of the interval, and unless it
+    is within MIN_SPLIT of an end) and its midpoint."""
+    over = np.flatnonzero(ratio > 1.0 + REFINE_RTOL)
+    if over.size == 0:
+        return np.empty(0)
+    interval = np.clip(np.searchsorted(grid, s[over], side="right") - 1, 0, grid.size - 2)
+    order = np.lexsort((-ratio[over], interval))  # by interval, worst first
+    first = np.concatenate([[True], np.diff(interval[order]) != 0])
+    worst, cells = s[over][order][first], interval[order][first]
+    lo, hi = grid[cells], grid[cells + 1]
+    k = np.clip(np.searchsorted(path_knots, worst), 1, path_knots.size - 1)
+    knot = np.where(worst - path_knots[k - 1] <= path_knots[k] - worst, path_knots[k - 1], path_knots[k])
+    snap = (knot > lo) & (knot < hi) & (np.abs(knot - worst) <= 0.25 * (hi - lo))
+    points = np.where(snap, knot, worst)
+    # A point near an end of its interval would leave a sliver, on which TOPP-RA's path accelerations
+    # (differences of ṡ² over 2Δs) are dominated by the solver's tolerance: keep MIN_SPLIT of it clear.
+    width, mid = hi - lo, 0.5 * (lo + hi)
+    clear = np.minimum(points - lo, hi - points) >= MIN_SPLIT * width
+    apart = ~clear | (np.abs(points - mid) >= MIN_SPLIT * width)
+    return np.concatenate([points[clear], mid[apart]])
+
+
+def refine(problem: TimingProblem, grid: FloatArray) -> Refined:
+    """TOPP-RA on ``grid``, refined until the limits hold between grid points (see the module docstring).
+
+    The first solve's ``InfeasibleError`` propagates; a refined grid on which TOPP-RA fails (rare: the
+    finer grid sees a constraint the coarse one missed) ends the refinement with the last solution.
+    """
+    law = solve_toppra(problem, grid)
+    measured = measure_law(problem, law)
+    for rounds in range(REFINE_ROUNDS + 1):
+        points = refinement_points(problem.path.knots, grid, measured.s, limit_ratios(problem, measured))
+        if points.size == 0:
+            return Refined(law, grid, measured, rounds, "")
+        if rounds == REFINE_ROUNDS:
+            return Refined(law, grid, measured, rounds, "rounds")
+        if grid.size + points.size > GRID_MAX_POINTS:
+            return Refined(law, grid, measured, rounds, "size")
+        finer = np.unique(np.concatenate([grid, points]))
+        try:
+            law = solve_toppra(problem, finer)
+        except InfeasibleError:
+            return Refined(law, grid, measured, rounds, "solve")
+        grid = finer
+        measured = measure_law(problem, law)
+    raise AssertionError("unreachable")
