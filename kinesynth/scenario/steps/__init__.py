@@ -43,6 +43,7 @@ from kinesynth.scenario.steps import (
     fit_verb,
     generate,
     keyframes,
+    klinokinesis,
     plot,
     project,
     time,
@@ -50,7 +51,19 @@ from kinesynth.scenario.steps import (
 
 __all__ = ["STEPS", "STEP_KINDS"]
 
-_MODULES = (demonstrations, fit_verb, generate, keyframes, edit_posture, project, time, export, plot, animate)
+_MODULES = (
+    demonstrations,
+    fit_verb,
+    generate,
+    keyframes,
+    edit_posture,
+    project,
+    time,
+    export,
+    plot,
+    animate,
+    klinokinesis,
+)
 
 #: every step type by its kind, in the order the documentation lists them
 STEPS: dict[str, StepType[Any]] = {module.STEP.kind: module.STEP for module in _MODULES}

@@ -1,0 +1,4 @@
+# expect: fault
+robot: panda
+steps:
+  - klinokinesis: {application: mobile, fault: flat_tyre}
