@@ -108,6 +108,16 @@ class TactileSkin:
     def __len__(self) -> int:
         return len(self.links)
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """One name per sensor, ``link/k`` for the k-th sensor on ``link`` (stable for a given skin)."""
+        seen: dict[str, int] = {}
+        names = []
+        for link in self.links:
+            names.append(f"{link}/{seen.get(link, 0)}")
+            seen[link] = seen.get(link, 0) + 1
+        return tuple(names)
+
     def world(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
         """World positions and normals (S, 3) for the frame placements already in ``data``."""
         placements = {int(f): data.oMf[int(f)] for f in np.unique(self.frame_ids)}
