@@ -10,9 +10,11 @@ from kinesynth.errors import (
 )
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
+from kinesynth.solvers.sparse_projection import SparseProjection, sparse_projection, sparse_projection_path
 from kinesynth.solvers.timing import time_parameterize
 from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
 from kinesynth.synthesis.keyframes import KeyframeMotion
+from kinesynth.synthesis.touch import TouchDataset, TouchEditor, TouchInterpreter
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
@@ -27,7 +29,11 @@ __all__ = [
     "PostureResult",
     "Robot",
     "RobotLoadError",
+    "SparseProjection",
     "TactileSkin",
+    "TouchDataset",
+    "TouchEditor",
+    "TouchInterpreter",
     "Trajectory",
     "TrajectoryFileError",
     "TrajectoryResult",
@@ -39,6 +45,8 @@ __all__ = [
     "project_posture",
     "project_postures",
     "project_trajectory",
+    "sparse_projection",
+    "sparse_projection_path",
     "time_parameterize",
 ]
 __version__ = "0.1.0"
