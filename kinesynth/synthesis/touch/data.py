@@ -69,6 +69,34 @@ def require_skin(robot: Robot) -> int:
     return count
 
 
+def shape_error(robot: Robot, name: str, shape: tuple[int, ...], ndim: int, count: int) -> InvalidInputError:
+    """The error for touches of the wrong shape (``ndim`` axes wanted): the first sensor without a value, or
+    the sensor count."""
+    short = len(shape) == ndim and shape[-1] < count
+    detail = (
+        f"; the first sensor without a value is {sensor_label(robot, shape[-1])}"
+        if short
+        else f"; robot {robot.name!r}'s sensors are 0 to {count - 1}"
+    )
+    wanted = f"({count},)" if ndim == 1 else f"(E, {count})"
+    return InvalidInputError(
+        f"{name} must have shape {wanted}: one value per sensor of robot {robot.name!r}'s skin "
+        f"(robot.skin, {count} sensors), got shape {shape}{detail}"
+    )
+
+
+def check_sensor_values(robot: Robot, array: FloatArray, name: str) -> FloatArray:
+    """``array`` (S,) or (E, S) if every value is a number in [0, 1]; the error names the sensor and link."""
+    bad = np.argwhere(~np.isfinite(array) | (array < 0.0) | (array > 1.0))
+    if bad.size:
+        index = tuple(int(i) for i in bad[0])
+        raise InvalidInputError(
+            f"{name}[{', '.join(map(str, index))}] ({sensor_label(robot, index[-1])}) is {array[index]!r}; "
+            "a sensor value must be a number in [0, 1]"
+        )
+    return array
+
+
 def check_touches(robot: Robot, touches: ArrayLike, name: str = "touches") -> FloatArray:
     """Touch instructions (E, S): one row per touch, one value in [0, 1] per sensor of ``robot.skin``.
 
@@ -77,24 +105,8 @@ def check_touches(robot: Robot, touches: ArrayLike, name: str = "touches") -> Fl
     count = require_skin(robot)
     array = as_float_array(touches, name)
     if array.ndim != 2 or array.shape[1] != count:
-        got = array.shape[-1] if array.ndim else 0
-        detail = (
-            f"; the first sensor without a value is {sensor_label(robot, got)}"
-            if array.ndim and got < count
-            else f"; robot {robot.name!r}'s sensors are 0 to {count - 1}"
-        )
-        raise InvalidInputError(
-            f"{name} must have shape (E, {count}): one value per sensor of robot {robot.name!r}'s skin "
-            f"(robot.skin, {count} sensors), got shape {array.shape}{detail}"
-        )
-    bad = np.argwhere(~np.isfinite(array) | (array < 0.0) | (array > 1.0))
-    if bad.size:
-        row, sensor = (int(i) for i in bad[0])
-        raise InvalidInputError(
-            f"{name}[{row}, {sensor}] ({sensor_label(robot, sensor)}) is {array[row, sensor]!r}; "
-            "a sensor value must be a number in [0, 1]"
-        )
-    return array
+        raise shape_error(robot, name, array.shape, 2, count)
+    return check_sensor_values(robot, array, name)
 
 
 def check_touch(robot: Robot, touch: ArrayLike, name: str = "touch") -> FloatArray:
@@ -105,25 +117,9 @@ def check_touch(robot: Robot, touch: ArrayLike, name: str = "touch") -> FloatArr
     """
     count = require_skin(robot)
     array = as_float_array(touch, name)
-    if array.ndim != 1 or array.shape[0] != count:
-        got = array.shape[0] if array.ndim == 1 else None
-        detail = (
-            f"; the first sensor without a value is {sensor_label(robot, got)}"
-            if got is not None and got < count
-            else f"; robot {robot.name!r}'s sensors are 0 to {count - 1}"
-        )
-        raise InvalidInputError(
-            f"{name} must have shape ({count},): one value per sensor of robot {robot.name!r}'s skin "
-            f"(robot.skin, {count} sensors), got shape {array.shape}{detail}"
-        )
-    bad = np.flatnonzero(~np.isfinite(array) | (array < 0.0) | (array > 1.0))
-    if bad.size:
-        sensor = int(bad[0])
-        raise InvalidInputError(
-            f"{name}[{sensor}] ({sensor_label(robot, sensor)}) is {array[sensor]!r}; "
-            "a sensor value must be a number in [0, 1]"
-        )
-    return array
+    if array.shape != (count,):
+        raise shape_error(robot, name, array.shape, 1, count)
+    return check_sensor_values(robot, array, name)
 
 
 def pressed_sensors(touch: FloatArray, threshold: float) -> np.ndarray:

@@ -223,7 +223,10 @@ class TouchEditor:
             posture = postures[index].copy()
         gravity = gravity_direction(self.robot, base)
         prediction = self.interpreter.predict(touch, posture, gravity)
-        proposal = self._project(
+        sparse, primitives, result, requested = self._project(
+            index, inserted, posture, base, prediction, True
+        )
+        self._pending = TouchEdit(
             PROPOSAL,
             index,
             time if inserted else float(times[index]),
@@ -233,24 +236,24 @@ class TouchEditor:
             base,
             gravity,
             prediction,
+            sparse,
+            requested,
+            result,
+            primitives=primitives,
         )
-        self._pending = proposal
-        return proposal
+        return self._pending
 
     def _project(
         self,
-        kind: str,
         index: int,
-        time: float,
         inserted: bool,
-        touch: FloatArray,
         posture: FloatArray,
         base: FloatArray | None,
-        gravity: FloatArray,
-        prediction: FloatArray,
-        response: FloatArray | None = None,
-    ) -> TouchEdit:
-        """Sparse projection (for proposals, when asked) and the verified feasibility projection."""
+        wanted: FloatArray,
+        sparse: bool,
+    ) -> tuple[SparseProjection | None, MotionPrimitives | None, PostureResult, FloatArray]:
+        """The sparse projection of ``wanted`` (when ``sparse`` and the editor asks for it) and the verified
+        feasibility projection: (projection, primitives, result, the Δq requested of the feasibility step)."""
         options: dict[str, Any] = {
             "margin": self.margin,
             "fixed_frames": self.fixed_frames,
@@ -258,38 +261,19 @@ class TouchEditor:
             "base_pose": base,
             "backend": self.backend,
         }
-        wanted = prediction if response is None else response
-        sparse, primitives = None, None
-        if self.sparse is not None and response is None:
-            primitives = self._primitives(index, inserted, posture)
-            edit = sparse_posture_edit(
-                self.robot,
-                posture,
-                wanted,
-                primitives.matrix,
-                self.sparse.lam,
-                sparse_backend=self.sparse.backend,
-                **options,
-            )
-            sparse, result, requested = edit.projection, edit.result, edit.projection.value
-        else:
-            result, requested = apply_edit(self.robot, posture, wanted, **options), wanted
-        return TouchEdit(
-            kind,
-            index,
-            time,
-            inserted,
-            touch,
+        if self.sparse is None or not sparse:
+            return None, None, apply_edit(self.robot, posture, wanted, **options), wanted
+        primitives = self._primitives(index, inserted, posture)
+        edit = sparse_posture_edit(
+            self.robot,
             posture,
-            base,
-            gravity,
-            prediction,
-            sparse,
-            requested,
-            result,
-            response,
-            primitives,
+            wanted,
+            primitives.matrix,
+            self.sparse.lam,
+            sparse_backend=self.sparse.backend,
+            **options,
         )
+        return edit.projection, primitives, edit.result, edit.projection.value
 
     def _primitives(self, index: int, inserted: bool, posture: FloatArray) -> MotionPrimitives:
         settings = self.sparse
@@ -310,17 +294,17 @@ class TouchEditor:
         onto the feasible set like any edit), and teach it to the interpreter."""
         proposal = self._take_pending("correct", keep=True)
         response = check_posture(response, self.robot.joint_names, "response", self.robot.name)
-        edit = self._project(
-            CORRECTED,
-            proposal.keyframe,
-            proposal.time,
-            proposal.inserted,
-            proposal.touch,
-            proposal.posture,
-            proposal.base_pose,
-            proposal.gravity,
-            proposal.prediction,
-            response,
+        _, _, result, requested = self._project(
+            proposal.keyframe, proposal.inserted, proposal.posture, proposal.base_pose, response, False
+        )
+        edit = replace(
+            proposal,
+            kind=CORRECTED,
+            sparse=None,
+            primitives=None,
+            requested=requested,
+            result=result,
+            response=response,
         )
         self.interpreter.teach(proposal.touch, proposal.posture, response, proposal.gravity)
         self._pending = None
