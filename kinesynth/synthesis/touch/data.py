@@ -20,6 +20,7 @@ from os import PathLike
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from kinesynth.errors import InvalidInputError, KinesynthError
@@ -139,15 +140,7 @@ def gravity_direction(robot: Robot, base_pose: ArrayLike | None = None) -> Float
             raise InvalidInputError(f"robot {robot.name!r} has a fixed base; base_pose must be None")
         return WORLD_GRAVITY.copy()
     pose = robot.base_pose if base_pose is None else check_base_pose(base_pose)
-    x, y, z, w = pose[3:]
-    rotation = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return rotation.T @ WORLD_GRAVITY
+    return pin.XYZQUATToSE3(pose).rotation.T @ WORLD_GRAVITY
 
 
 def check_gravity(robot: Robot, gravity: ArrayLike | None, count: int, name: str = "gravity") -> FloatArray:

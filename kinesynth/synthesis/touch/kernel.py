@@ -64,24 +64,23 @@ class KernelWeights:
 
 
 class Group:
-    """The examples that press one set of sensors, one row each in a single growable table:
-    [scaled features z (D) | responses (n) | 1/σ | ½‖z‖² | dataset row]."""
+    """The examples that press one set of sensors, in contiguous growable tables arranged so that a
+    prediction is two matrix-vector products: the augmented features [z_i, −½‖z_i‖²] (E, D + 1), the
+    responses divided by their push strength M_i / σ_i (E, n), and per example σ_i and its dataset row."""
 
     def __init__(self, sensors: np.ndarray, width: int, n: int) -> None:
         self.sensors = sensors
-        self.width, self.n = width, n
-        self.table = GrowableArray(width + n + 3)
+        self.features = GrowableArray(width + 1)
+        self.scaled_responses = GrowableArray(n)
+        self.scalars = GrowableArray(2)
 
     def __len__(self) -> int:
-        return len(self.table)
+        return len(self.scalars)
 
     def append(self, z: FloatArray, response: FloatArray, strength: float, row: int) -> None:
-        self.table.append(np.concatenate([z, response, [1.0 / strength, 0.5 * float(z @ z), float(row)]]))
-
-    def columns(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Views: features (E, D), responses (E, n), 1/σ (E,), ½‖z‖² (E,), dataset rows (E,)."""
-        table, d, n = self.table.view, self.width, self.n
-        return table[:, :d], table[:, d : d + n], table[:, d + n], table[:, d + n + 1], table[:, d + n + 2]
+        self.features.append(np.append(z, -0.5 * float(z @ z)))
+        self.scaled_responses.append(response / strength)
+        self.scalars.append(np.array([strength, float(row)]))
 
 
 class KernelModel:
@@ -148,22 +147,25 @@ class KernelModel:
             group.append(z, responses[row], float(strength), row)
 
     # ---------------------------------------------------------------------------------- predicting
+    def affinities(self, group: Group, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """exp(−½ d²) (m, E_g) between m queries (rows of ``z``) and the group's examples, computed in
+        place as exp(z*·z_i − ½‖z_i‖² − ½‖z*‖²), and the normaliser a_0 + Σ_i a_i (m,)."""
+        augmented = np.hstack([z, np.ones((len(z), 1))])
+        exponent = augmented @ group.features.view.T
+        # Rounding can leave −½d² a few ulps above 0 for a query at an example: exp gives 1 + O(1e-15).
+        exponent -= 0.5 * np.sum(z * z, axis=1)[:, None]
+        affinity = np.exp(exponent, out=exponent)
+        return affinity, self.prior_weight + affinity.sum(axis=1)
+
     def group_weights(
         self, group: Group, z: FloatArray, strength: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        """Weights w_i (m, E_g) of the group's examples and the prior's w_0 (m,) for m queries (rows of
-        ``z``), with exp(−½‖z* − z_i‖²) = exp(z*·z_i − ½‖z_i‖² − ½‖z*‖²) computed in place."""
-        features, _, inverse_strength, half_norms, _ = group.columns()
-        exponent = z @ features.T
-        exponent -= half_norms
-        exponent -= 0.5 * np.sum(z * z, axis=1)[:, None]
-        np.minimum(exponent, 0.0, out=exponent)  # d² ≥ 0: only rounding can make it negative
-        affinity = np.exp(exponent, out=exponent)
-        total = self.prior_weight + affinity.sum(axis=1)
+        """Weights w_i (m, E_g) of the group's examples and the prior's w_0 (m,) for m queries."""
+        affinity, total = self.affinities(group, z)
         vanished = total <= 0.0  # every affinity underflowed and the prior weight is 0: the prior answers
         total[vanished] = 1.0
-        affinity *= inverse_strength
         affinity *= (strength / total)[:, None]
+        affinity /= group.scalars.view[:, 0]
         return affinity, np.where(vanished, 1.0, self.prior_weight / total)
 
     def predict(self, touches: FloatArray, postures: FloatArray, gravity: FloatArray) -> FloatArray:
@@ -182,14 +184,16 @@ class KernelModel:
             group = self._groups.get(key)
             if group is None:
                 continue
-            responses = group.columns()[1]
             block = max(1, BLOCK_ENTRIES // len(group))
             for start in range(0, len(rows), block):
                 picked = np.array(rows[start : start + block])
                 z, strength = self.features(touches[picked], postures[picked], gravity[picked], group.sensors)
-                weights, prior = self.group_weights(group, z, strength)
-                out[picked] = weights @ responses
-                prior_share[picked] = prior
+                affinity, total = self.affinities(group, z)
+                vanished = total <= 0.0  # every affinity underflowed and the prior weight is 0
+                total[vanished] = 1.0
+                # Σ_i a_i ρ_i M_i / total = (σ* / total) Σ_i a_i (M_i / σ_i).
+                out[picked] = (strength / total)[:, None] * (affinity @ group.scaled_responses.view)
+                prior_share[picked] = np.where(vanished, 1.0, self.prior_weight / total)
         for i in np.flatnonzero(prior_share > 0.0):
             out[i] += prior_share[i] * self.prior.predict_one(touches[i], postures[i])
         return out
@@ -205,5 +209,5 @@ class KernelModel:
             return KernelWeights(examples, 1.0 if len(sensors) else 0.0)
         z, strength = self.features(touch[None], posture[None], gravity[None], sensors)
         weights, prior = self.group_weights(group, z, strength)
-        examples[group.columns()[4].astype(int)] = weights[0]
+        examples[group.scalars.view[:, 1].astype(int)] = weights[0]
         return KernelWeights(examples, float(prior[0]))

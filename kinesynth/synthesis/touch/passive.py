@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.model import Robot
+from kinesynth.solvers.rows import cross
 from kinesynth.validation import FloatArray, as_float_array, check_nonnegative, check_positive
 
 __all__ = ["DEFAULT_GAIN", "DEFAULT_STIFFNESS", "PassiveModel"]
@@ -71,22 +72,23 @@ class PassiveModel:
         """Rows n_sᵀ J_s (len(sensors), n) at posture ``q``: how each joint moves each sensor point along
         its outward normal (m/rad), with the base pinned.
 
-        With the world-frame joint Jacobian [v_O; ω] (v_O the velocity of the point at the world origin),
-        a point p of the body moves at v_O + ω × p, so nᵀJ_p = nᵀJ_v + (p × n)ᵀJ_ω.
+        In the frame of the sensor's joint, with its Jacobian [v; ω] (the velocity of the joint's origin and
+        the angular velocity, local axes), a point p of the body moves at v + ω × p, so
+        nᵀJ_p = nᵀv + (p × n)ᵀω; only the joints on the path to the root are walked.
         """
         robot, data = self.robot, self._data
         rows = np.zeros((len(sensors), robot.nq))
         if not len(sensors):
             return rows
-        pin.computeJointJacobians(robot.model, data, robot.to_configuration(q))
+        configuration = robot.to_configuration(q)
         joints = self._joints[sensors]
         for joint in np.unique(joints):
             picked = np.flatnonzero(joints == joint)
-            placement = data.oMi[int(joint)]
-            points = self._local_points[sensors[picked]] @ placement.rotation.T + placement.translation
-            normals = self._local_normals[sensors[picked]] @ placement.rotation.T
-            jacobian = pin.getJointJacobian(robot.model, data, int(joint), pin.WORLD)[:, robot.v_index]
-            rows[picked] = normals @ jacobian[:3] + np.cross(points, normals) @ jacobian[3:]
+            jacobian = pin.computeJointJacobian(robot.model, data, configuration, int(joint))[
+                :, robot.v_index
+            ]
+            points, normals = self._local_points[sensors[picked]], self._local_normals[sensors[picked]]
+            rows[picked] = normals @ jacobian[:3] + cross(points, normals) @ jacobian[3:]
         return rows
 
     def predict_one(self, touch: FloatArray, q: FloatArray) -> FloatArray:
