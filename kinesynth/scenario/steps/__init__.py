@@ -46,11 +46,24 @@ from kinesynth.scenario.steps import (
     plot,
     project,
     time,
+    touch_edit,
 )
 
 __all__ = ["STEPS", "STEP_KINDS"]
 
-_MODULES = (demonstrations, fit_verb, generate, keyframes, edit_posture, project, time, export, plot, animate)
+_MODULES = (
+    demonstrations,
+    fit_verb,
+    generate,
+    keyframes,
+    edit_posture,
+    touch_edit,
+    project,
+    time,
+    export,
+    plot,
+    animate,
+)
 
 #: every step type by its kind, in the order the documentation lists them
 STEPS: dict[str, StepType[Any]] = {module.STEP.kind: module.STEP for module in _MODULES}
