@@ -16,10 +16,12 @@ from kinesynth.solvers.klinokinesis import (
     klinokinesis_minimize,
 )
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
+from kinesynth.solvers.sparse_projection import SparseProjection, sparse_projection, sparse_projection_path
 from kinesynth.solvers.timing import time_parameterize
 from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
 from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
 from kinesynth.synthesis.keyframes import KeyframeMotion
+from kinesynth.synthesis.touch import TouchDataset, TouchEditor, TouchInterpreter
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
@@ -38,7 +40,11 @@ __all__ = [
     "PostureResult",
     "Robot",
     "RobotLoadError",
+    "SparseProjection",
     "TactileSkin",
+    "TouchDataset",
+    "TouchEditor",
+    "TouchInterpreter",
     "Trajectory",
     "TrajectoryFileError",
     "TrajectoryResult",
@@ -52,6 +58,8 @@ __all__ = [
     "project_posture",
     "project_postures",
     "project_trajectory",
+    "sparse_projection",
+    "sparse_projection_path",
     "time_parameterize",
 ]
 __version__ = "0.1.0"
