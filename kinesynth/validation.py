@@ -23,6 +23,8 @@ FloatArray = NDArray[np.float64]
 
 #: How far a quaternion's norm may be from 1 before it is refused (it is then renormalised exactly).
 QUATERNION_NORM_TOLERANCE = 1e-6
+#: Vectors up to this size are checked element by element in Python (faster than a NumPy call).
+SMALL = 64
 
 
 def describe(value: object, limit: int = 60) -> str:
@@ -66,6 +68,14 @@ def check_array(
     ``labels`` names the entries of the last axis (joint names, say) in the error for a non-finite value.
     """
     array = as_float_array(value, name)
+    check_shape(array, name, shape)
+    if finite:
+        check_finite(array, name, labels)
+    return array
+
+
+def check_shape(array: FloatArray, name: str, shape: tuple[int | None, ...] | None) -> None:
+    """Raise unless ``array`` has ``shape`` (``None`` entries are free)."""
     if shape is not None:
         matches = array.ndim == len(shape) and all(
             want is None or want == got for want, got in zip(shape, array.shape, strict=True)
@@ -78,14 +88,19 @@ def check_array(
                 + ")"
             )
             raise InvalidInputError(f"{name} must have shape {wanted}, got shape {array.shape}")
-    if finite:
-        bad = np.argwhere(~np.isfinite(array))
-        if bad.size:
-            index = tuple(int(i) for i in bad[0])
-            where = f"{name}[{', '.join(map(str, index))}]" if index else name
-            label = f" (joint {labels[index[-1]]!r})" if labels is not None and index else ""
-            raise InvalidInputError(f"{where}{label} is {format_number(array[index])}; {name} must be finite")
-    return array
+
+
+def check_finite(array: FloatArray, name: str, labels: Sequence[str] | None = None) -> None:
+    """Raise at the first non-finite entry of ``array``, naming its index (and label of the last axis)."""
+    if array.ndim == 1 and array.size <= SMALL:
+        if all(map(math.isfinite, array.tolist())):
+            return
+    elif np.isfinite(array).all():
+        return
+    index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+    where = f"{name}[{', '.join(map(str, index))}]" if index else name
+    label = f" (joint {labels[index[-1]]!r})" if labels is not None and index else ""
+    raise InvalidInputError(f"{where}{label} is {format_number(array[index])}; {name} must be finite")
 
 
 def interval_text(minimum: float, maximum: float, include_minimum: bool, include_maximum: bool) -> str:
@@ -214,7 +229,8 @@ def check_posture(
             f"{name}{of} must have shape ({len(joint_names)},), one value per joint in robot.joint_names, "
             f"got shape {array.shape}"
         )
-    return check_array(array, name, labels=joint_names)
+    check_finite(array, name, joint_names)
+    return array
 
 
 def check_base_pose(value: ArrayLike, name: str = "base_pose") -> FloatArray:
@@ -224,7 +240,7 @@ def check_base_pose(value: ArrayLike, name: str = "base_pose") -> FloatArray:
     other (zero, or far from unit) is refused rather than silently normalised.
     """
     pose = check_array(value, name, shape=(7,))
-    norm = float(np.linalg.norm(pose[3:]))
+    norm = math.hypot(*pose[3:].tolist())
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise InvalidInputError(
             f"{name} quaternion (qx, qy, qz, qw) = {pose[3:].tolist()} has norm {norm:.6g}; it must be a unit "
@@ -238,4 +254,23 @@ def check_callable(value: Any, name: str) -> Any:
     """A callable object."""
     if not callable(value):
         raise InvalidInputError(f"{name} must be callable, got {type(value).__name__} {describe(value)}")
+    return value
+
+
+def check_name(value: object, name: str, *, valid: Sequence[str] | None = None, what: str = "name") -> str:
+    """One non-empty string, one of ``valid`` if given (``what`` says what it names in the message)."""
+    if not isinstance(value, str) or not value:
+        raise InvalidInputError(
+            f"{name} must be a non-empty string ({what}), got {type(value).__name__} {describe(value)}"
+        )
+    if valid is not None and value not in valid:
+        shown = ", ".join(map(repr, list(valid)[:20])) + (", ..." if len(valid) > 20 else "")
+        raise InvalidInputError(f"{name} is {value!r}, which is not a known {what}; known: {shown}")
+    return value
+
+
+def check_instance(value: object, name: str, kind: type | tuple[type, ...], what: str) -> Any:
+    """``value`` if it is an instance of ``kind``; ``what`` describes a valid value in the message."""
+    if not isinstance(value, kind):
+        raise InvalidInputError(f"{name} must be {what}, got {type(value).__name__} {describe(value)}")
     return value

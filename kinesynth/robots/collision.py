@@ -18,6 +18,7 @@ import pinocchio as pin
 from scipy.spatial.distance import cdist
 
 from kinesynth.errors import RobotLoadError
+from kinesynth.robots.native import native_call
 
 #: Fraction of random postures in which a pair must collide to be called "always in collision"
 #: (the default of MoveIt's setup assistant).
@@ -234,7 +235,10 @@ def filter_pairs(
     )
     after_adjacent = len(geometry_model.collisionPairs)
     if srdf_path is not None:
-        pin.removeCollisionPairs(model, geometry_model, srdf_path, False)
+        native_call(
+            f"SRDF file {srdf_path}",
+            lambda: pin.removeCollisionPairs(model, geometry_model, srdf_path, False),
+        )
     after_srdf = len(geometry_model.collisionPairs)
     touching = pair_collisions(model, geometry_model, reference_configurations).any(axis=0)
     set_pairs(

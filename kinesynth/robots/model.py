@@ -14,6 +14,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
+from kinesynth import validation
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.collision import CollisionChecker, CollisionDistances, PairFilterReport, sweep_radii
 from kinesynth.robots.skin import TactileSkin, build_skin
@@ -105,6 +106,7 @@ class Robot:
 
     def joint_index(self, name: str) -> int:
         """Position of joint ``name`` in a posture."""
+        validation.check_name(name, "name", what="joint name")
         try:
             return self.joint_names.index(name)
         except ValueError:
@@ -113,18 +115,27 @@ class Robot:
             ) from None
 
     def check_posture(self, q: np.ndarray, what: str = "posture") -> np.ndarray:
-        """``q`` as a float array of the right length, finite; raises naming what is wrong."""
-        array = np.asarray(q, dtype=float)
-        if array.shape != (self.nq,):
+        """``q`` as a float array of the right length, finite; raises naming ``what`` and what is wrong."""
+        return validation.check_posture(q, self.joint_names, name=what, robot=self.name)
+
+    def check_base_pose(self, base_pose: np.ndarray | None, what: str = "base_pose") -> np.ndarray | None:
+        """``base_pose`` (x, y, z, qx, qy, qz, qw) checked (finite, unit quaternion), or None for the default.
+
+        A fixed-base robot takes no base pose.
+        """
+        if base_pose is None:
+            return None
+        if not self.has_floating_base:
             raise InvalidInputError(
-                f"{what} for robot {self.name!r} must have shape ({self.nq},), got {array.shape}"
+                f"robot {self.name!r} has a fixed base; {what} must be None, "
+                f"got {validation.describe(base_pose)}"
             )
-        bad = np.flatnonzero(~np.isfinite(array))
-        if len(bad):
-            raise InvalidInputError(f"{what} has a non-finite value at joint {self.joint_names[bad[0]]!r}")
-        return array
+        return validation.check_base_pose(base_pose, what)
 
     def within_limits(self, q: np.ndarray, tolerance: float = 0.0) -> bool:
+        """Whether posture ``q`` lies within the position limits widened by ``tolerance`` (≥ 0)."""
+        q = self.check_posture(q, "q")
+        tolerance = validation.check_nonnegative(tolerance, "tolerance")
         return bool(np.all(q >= self.lower - tolerance) and np.all(q <= self.upper + tolerance))
 
     # --------------------------------------------------------------------------------- postures
@@ -134,7 +145,7 @@ class Robot:
 
     def posture(self, name: str) -> np.ndarray:
         """A named posture (a fresh copy): ``neutral`` always, ``standing`` on humanoids, SRDF states."""
-        if name not in self._postures:
+        if not isinstance(name, str) or name not in self._postures:
             raise InvalidInputError(
                 f"robot {self.name!r} has no posture {name!r}; known postures: {', '.join(self.posture_names)}"
             )
@@ -142,18 +153,12 @@ class Robot:
 
     def to_configuration(self, q: np.ndarray, base_pose: np.ndarray | None = None) -> np.ndarray:
         """Full Pinocchio configuration for posture ``q``; the base at ``base_pose`` or the default."""
-        q = self.check_posture(q)
+        q = self.check_posture(q, "q")
+        pose = self.check_base_pose(base_pose)
         configuration = self._configuration_template.copy()
         configuration[self.q_index] = q
         if self.has_floating_base:
-            pose = self.base_pose if base_pose is None else np.asarray(base_pose, dtype=float)
-            if pose.shape != (7,):
-                raise InvalidInputError(
-                    f"base_pose must be (x, y, z, qx, qy, qz, qw), got shape {pose.shape}"
-                )
-            configuration[:7] = pose
-        elif base_pose is not None:
-            raise InvalidInputError(f"robot {self.name!r} has a fixed base; base_pose must be None")
+            configuration[:7] = self.base_pose if pose is None else pose
         return configuration
 
     # ------------------------------------------------------------------------------- kinematics
@@ -167,6 +172,8 @@ class Robot:
         return self.data
 
     def frame_id(self, frame: str) -> int:
+        """Pinocchio id of frame ``frame``."""
+        validation.check_name(frame, "frame", what="frame name")
         if not self.model.existFrame(frame):
             raise InvalidInputError(f"robot {self.name!r} has no frame {frame!r}")
         return int(self.model.getFrameId(frame))
@@ -188,6 +195,8 @@ class Robot:
         base_pose: np.ndarray | None = None,
     ) -> np.ndarray:
         """Frame Jacobian (6, n): linear rows first; columns over actuated joints (and the base's six)."""
+        validation.check_instance(reference, "reference", pin.ReferenceFrame, "a pinocchio.ReferenceFrame")
+        include_base = validation.check_bool(include_base, "include_base")
         configuration = self.to_configuration(q, base_pose)
         jacobian = pin.computeFrameJacobian(
             self.model, self.data, configuration, self.frame_id(frame), reference
@@ -221,15 +230,14 @@ class Robot:
         for example from ``pair_sweep``), or its distance in ``reference`` (the distances at another
         posture) less how far the pair has moved since.
         """
-        if max_distance is not None and not np.isfinite(max_distance):
-            raise InvalidInputError(f"max_distance must be finite or None, got {max_distance}")
-        pairs = len(self._checker.pairs)
-        if known_bounds is not None and (
-            np.shape(known_bounds) != (pairs,) or np.any(np.isnan(known_bounds))
-        ):
+        if max_distance is not None:
+            max_distance = validation.check_real(max_distance, "max_distance", unit="m (or None)")
+        if known_bounds is not None:
+            known_bounds = self.check_known_bounds(known_bounds)
+        if reference is not None and not isinstance(reference, CollisionDistances):
             raise InvalidInputError(
-                f"known_bounds must be {pairs} lower bounds (one per collision pair, -inf when unknown, "
-                f"no NaN), got shape {np.shape(known_bounds)}"
+                f"reference must be a CollisionDistances of robot {self.name!r} or None, "
+                f"got {type(reference).__name__}"
             )
         if reference is not None and (
             reference.pair_names is not self._checker.pair_names or reference.placements is None
@@ -239,6 +247,17 @@ class Robot:
             )
         data = self.update_kinematics(q, base_pose)
         return self._checker.distances(data, max_distance, known_bounds, reference)
+
+    def check_known_bounds(self, known_bounds: np.ndarray) -> np.ndarray:
+        """``known_bounds`` as (P,) lower bounds, one per active pair: real, no NaN, -inf when unknown."""
+        pairs = len(self._checker.pairs)
+        bounds = validation.check_array(known_bounds, "known_bounds", shape=(pairs,), finite=False)
+        if np.isnan(bounds).any() or np.isposinf(bounds).any():
+            raise InvalidInputError(
+                f"known_bounds must be {pairs} lower bounds (one per collision pair, -inf when unknown), "
+                f"with no NaN or +inf; got {validation.describe(known_bounds)}"
+            )
+        return bounds
 
     @cached_property
     def reference_clearance(self) -> np.ndarray:
@@ -273,6 +292,7 @@ class Robot:
 
     def pair_margins(self, margin: float) -> np.ndarray:
         """The safety margin applied to each active pair: ``margin``, capped at its reference clearance."""
+        margin = validation.check_nonnegative(margin, "margin", unit="m")
         return np.minimum(margin, self.reference_clearance)
 
     # ------------------------------------------------------------------------------------- skin

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import os
 import site
 import sys
 import xml.etree.ElementTree as ET
@@ -16,9 +17,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from kinesynth import validation
 from kinesynth.errors import InvalidInputError, RobotLoadError
 from kinesynth.robots.collision import bounding_radius, convexify, filter_pairs, shape_points
-from kinesynth.robots.model import Robot, RobotInfo
+from kinesynth.robots.model import Robot, RobotInfo, actuated_joints
+from kinesynth.robots.native import native_call
+from kinesynth.robots.sanity import check_model
 
 #: Postures sampled to find pairs that are (almost) always in collision, for robots whose SRDF
 #: disables no pair (MoveIt's setup assistant does the same with more samples).
@@ -168,7 +172,13 @@ def load_robot(
     For a URDF path, ``floating_base`` (default False) and an optional ``srdf`` may be given. The robot is
     built once per process; later calls return the same instance.
     """
-    key = str(name_or_path)
+    key = check_robot_name(name_or_path)
+    if floating_base is not None:
+        floating_base = validation.check_bool(floating_base, "floating_base")
+    if srdf is not None and not isinstance(srdf, str | os.PathLike):
+        raise InvalidInputError(
+            f"srdf must be the path of an .srdf file or None, got {type(srdf).__name__} {validation.describe(srdf)}"
+        )
     if key in BUILTINS:
         if floating_base is not None or srdf is not None:
             raise InvalidInputError(
@@ -180,8 +190,27 @@ def load_robot(
         raise RobotLoadError(
             f"unknown robot {key!r}: give a built-in name ({', '.join(BUILTINS)}) or the path of a .urdf file"
         )
+    if path.is_dir():
+        raise RobotLoadError(f"{key!r} is a folder, not a URDF file: give the path of a .urdf file")
     srdf_path = None if srdf is None else str(Path(srdf).expanduser().resolve())
+    if srdf_path is not None and Path(srdf_path).is_dir():
+        raise RobotLoadError(
+            f"srdf {str(srdf)!r} is a folder, not an SRDF file: give the path of an .srdf file"
+        )
     return _load_urdf(str(path.resolve()), bool(floating_base), srdf_path)
+
+
+def check_robot_name(name_or_path: object) -> str:
+    """``name_or_path`` as a non-empty string (a built-in name or a path); refuses other types."""
+    valid = f"a built-in robot name ({', '.join(BUILTINS)}) or the path of a .urdf file"
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise InvalidInputError(
+            f"name_or_path must be {valid}, got {type(name_or_path).__name__} {validation.describe(name_or_path)}"
+        )
+    key = os.fspath(name_or_path)
+    if not isinstance(key, str) or not key.strip() or "\x00" in key:
+        raise InvalidInputError(f"name_or_path must be {valid}, got {validation.describe(name_or_path)}")
+    return key
 
 
 @cache
@@ -220,17 +249,21 @@ def parse_models(spec: RobotSpec, urdf: Path, package_dirs: list[str]) -> tuple[
         ET.parse(urdf)
     except ET.ParseError as error:
         raise RobotLoadError(f"URDF file {urdf} is not valid XML: {error}") from None
-    try:
-        model = (
-            pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-            if spec.floating_base
-            else pin.buildModelFromUrdf(str(urdf))
-        )
-        collision = pin.buildGeomFromUrdf(
+    except OSError as error:
+        raise RobotLoadError(f"URDF file {urdf} could not be read: {error.strerror or error}") from None
+    root = pin.JointModelFreeFlyer() if spec.floating_base else None
+    model: pin.Model = native_call(
+        f"URDF file {urdf}",
+        lambda: (
+            pin.buildModelFromUrdf(str(urdf), root) if root is not None else pin.buildModelFromUrdf(str(urdf))
+        ),
+    )
+    collision: pin.GeometryModel = native_call(
+        f"URDF file {urdf}",
+        lambda: pin.buildGeomFromUrdf(
             model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs
-        )
-    except (RuntimeError, ValueError, OSError) as error:
-        raise RobotLoadError(f"URDF file {urdf} could not be loaded: {error}") from None
+        ),
+    )
     unsupported = [
         model.names[j]
         for j in range(2 if spec.floating_base else 1, model.njoints)
@@ -248,10 +281,7 @@ def srdf_postures(model: pin.Model, srdf: Path | None) -> dict[str, np.ndarray]:
     """Full configurations of the SRDF's group states (empty without an SRDF)."""
     if srdf is None:
         return {}
-    try:
-        pin.loadReferenceConfigurations(model, str(srdf), False)
-    except (RuntimeError, ValueError) as error:
-        raise RobotLoadError(f"SRDF file {srdf} could not be read: {error}") from None
+    native_call(f"SRDF file {srdf}", lambda: pin.loadReferenceConfigurations(model, str(srdf), False))
     references = model.referenceConfigurations
     return {entry.key(): np.array(entry.data()) for entry in references}
 
@@ -289,7 +319,9 @@ def build_robot(spec: RobotSpec, urdf: Path, srdf: Path | None, package_dirs: li
     if not urdf.is_file():
         raise RobotLoadError(f"URDF file {urdf} for robot {spec.name!r} does not exist")
     model, collision = parse_models(spec, urdf, package_dirs)
-    convexify(collision)
+    native_call(f"URDF file {urdf}", lambda: convexify(collision))
+    radii = np.array([bounding_radius(obj.geometry) for obj in collision.geometryObjects])
+    check_model(urdf, model, collision, actuated_joints(model), radii)
     references = srdf_postures(model, srdf)
     neutral = pin.neutral(model)
     neutral[:] = np.clip(neutral, model.lowerPositionLimit, model.upperPositionLimit)
