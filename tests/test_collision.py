@@ -392,3 +392,55 @@ def test_pair_touching_in_the_neutral_posture_is_removed(tmp_path: Path) -> None
     )
     assert frozenset(("base", "tip")) not in active_links(robot)
     assert robot.collision_distances(robot.posture("neutral")).min_distance > 0
+
+
+# ------------------------------------------------------------------- issue 12: hostile input, robot side
+def test_nan_base_pose_gives_no_distance(robots: dict[str, ks.Robot]) -> None:
+    """Issue 12, item 1: ``collision_distances(st, base_pose=NaN)`` reported min_distance 0.0."""
+    robot = robots["talos"]
+    q = robot.posture("standing")
+    for bad in (np.full(7, np.nan), [0, 0, 1, 0, 0, 0, 5], np.zeros(7)):
+        with pytest.raises(ks.InvalidInputError, match="base_pose"):
+            robot.collision_distances(q, base_pose=bad)
+    # A valid base pose gives the same distances as the default one moved rigidly (self-collision only).
+    moved = robot.base_pose.copy()
+    moved[:3] += [1.0, -2.0, 0.5]
+    np.testing.assert_allclose(
+        robot.collision_distances(q, base_pose=moved).distance,
+        robot.collision_distances(q).distance,
+        atol=1e-9,
+    )
+
+
+@pytest.mark.parametrize("bad", ["0.1", [0.1], np.array([0.1, 0.2]), np.nan, -np.inf, True, object()])
+def test_max_distance_of_wrong_type_is_named(robots: dict[str, ks.Robot], bad: object) -> None:
+    """Issue 12, item 10: ``max_distance="0.1"`` gave a raw TypeError from np.isfinite."""
+    robot = robots["isac_arm"]
+    with pytest.raises(ks.InvalidInputError, match="max_distance") as error:
+        robot.collision_distances(robot.posture("rest"), max_distance=bad)  # type: ignore[arg-type]
+    assert "finite number" in str(error.value)
+
+
+def test_max_distance_as_numpy_scalar_or_int_is_accepted(robots: dict[str, ks.Robot]) -> None:
+    robot = robots["isac_arm"]
+    q = robot.posture("rest")
+    exact = robot.collision_distances(q)
+    for value in (np.float64(10.0), 10, np.int32(10)):
+        np.testing.assert_array_equal(
+            robot.collision_distances(q, max_distance=value).distance, exact.distance
+        )
+
+
+@pytest.mark.parametrize("bad", [["a"] * 3, "bounds", np.full(3, np.inf)])
+def test_known_bounds_of_wrong_kind_are_named(robots: dict[str, ks.Robot], bad: object) -> None:
+    robot = robots["isac_arm"]
+    if isinstance(bad, np.ndarray):
+        bad = np.full(len(robot.collision_pairs), np.inf)  # +inf is no lower bound
+    with pytest.raises(ks.InvalidInputError, match="known_bounds"):
+        robot.collision_distances(robot.posture("rest"), 0.02, known_bounds=bad)
+
+
+def test_reference_of_wrong_type_is_named(robots: dict[str, ks.Robot]) -> None:
+    robot = robots["isac_arm"]
+    with pytest.raises(ks.InvalidInputError, match="reference must be a CollisionDistances"):
+        robot.collision_distances(robot.posture("rest"), 0.02, reference=np.zeros(3))  # type: ignore[arg-type]

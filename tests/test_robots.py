@@ -419,3 +419,231 @@ def test_non_finite_max_distance(robots: dict[str, ks.Robot]) -> None:
     robot = robots["ur5"]
     with pytest.raises(InvalidInputError, match="max_distance"):
         robot.collision_distances(robot.posture("neutral"), max_distance=np.inf)
+
+
+# ------------------------------------------------------------------- issue 12: hostile input, robot side
+ONE_JOINT = """<?xml version="1.0"?>
+<robot name="hinge">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="tip"><collision><origin xyz="0 0 0.3"/><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <joint name="hinge" type="revolute">
+    <origin xyz="0 0 0.1"/><parent link="base"/><child link="tip"/><axis xyz="0 1 0"/>
+    <limit lower="LOWER" upper="UPPER" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def write_urdf(tmp_path: Path, text: str, name: str = "robot.urdf") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("floating_base", [False, True])
+def test_single_link_urdf_without_joints_is_refused_naming_the_file(
+    tmp_path: Path, floating_base: bool
+) -> None:
+    """Issue 12, item 6: a URDF with one link and no joint gave an IndexError."""
+    path = write_urdf(
+        tmp_path,
+        '<robot name="one"><link name="base"><collision><geometry><box size="1 1 1"/>'
+        "</geometry></collision></link></robot>",
+    )
+    with pytest.raises(RobotLoadError, match="no joint to move") as error:
+        ks.load_robot(path, floating_base=floating_base)
+    assert str(path.resolve()) in str(error.value)
+
+
+@pytest.mark.parametrize(("lower", "upper"), [("1.0", "-1.0"), ("0.5", "0.25")])
+def test_joint_limit_lower_above_upper_names_the_joint(tmp_path: Path, lower: str, upper: str) -> None:
+    """Issue 12, item 6: lower > upper gave NumPy's 'high - low < 0' naming no joint."""
+    path = write_urdf(tmp_path, ONE_JOINT.replace("LOWER", lower).replace("UPPER", upper))
+    with pytest.raises(RobotLoadError) as error:
+        ks.load_robot(path)
+    message = str(error.value)
+    assert "'hinge'" in message and "lower limit" in message and lower in message
+    assert str(path.resolve()) in message
+
+
+def test_valid_one_joint_urdf_loads(tmp_path: Path) -> None:
+    """The checks refuse only what is wrong: the same file with lower < upper loads."""
+    robot = ks.load_robot(write_urdf(tmp_path, ONE_JOINT.replace("LOWER", "-1").replace("UPPER", "1")))
+    assert robot.joint_names == ["hinge"]
+    assert robot.lower.tolist() == [-1.0] and robot.upper.tolist() == [1.0]
+
+
+def test_urdfdom_diagnostics_become_the_error_not_stderr(
+    tmp_path: Path, capfd: pytest.CaptureFixture
+) -> None:
+    """Issue 12, item 6: urdfdom printed "Error: Could not find the 'robot' element" before the error."""
+    path = write_urdf(tmp_path, '<?xml version="1.0"?>\n<notarobot><link name="a"/></notarobot>\n')
+    with pytest.raises(RobotLoadError) as error:
+        ks.load_robot(path)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    message = str(error.value)
+    assert "Could not find the 'robot' element" in message
+    assert "model.cpp" not in message and "\n" not in message  # the parser's source location is dropped
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '<robot name="one"><link name="base"/></robot>',
+        ONE_JOINT.replace("LOWER", "1").replace("UPPER", "-1"),
+        '<?xml version="1.0"?>\n<notarobot/>\n',
+    ],
+    ids=["no-joint", "lower-above-upper", "not-a-robot"],
+)
+def test_robots_show_of_a_bad_urdf_prints_one_line_and_exits_2(
+    tmp_path: Path, capfd: pytest.CaptureFixture, text: str
+) -> None:
+    """Issue 12, item 6: ``kinesynth robots show FILE`` printed a traceback."""
+    from kinesynth.cli import main
+
+    path = write_urdf(tmp_path, text, "show_me.urdf")
+    assert main(["robots", "show", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("kinesynth: error: ")
+    assert "show_me.urdf" in lines[0] and "Traceback" not in err
+
+
+@pytest.mark.parametrize("name", ["", "   "])
+def test_empty_robot_name_says_what_is_valid(name: str) -> None:
+    """Issue 12, item 12: ``load_robot("")`` said the current folder "does not exist"."""
+    with pytest.raises(InvalidInputError) as error:
+        ks.load_robot(name)
+    message = str(error.value)
+    assert "does not exist" not in message
+    assert "name_or_path" in message and "talos" in message and ".urdf" in message
+
+
+def test_folder_given_as_urdf_path_is_called_a_folder(tmp_path: Path) -> None:
+    """Issue 12, item 12: a folder got the same "does not exist" message."""
+    for folder in (tmp_path, tmp_path / "looks_like.urdf"):
+        folder.mkdir(exist_ok=True)
+        with pytest.raises(RobotLoadError) as error:
+            ks.load_robot(folder)
+        assert "is a folder" in str(error.value) and "does not exist" not in str(error.value)
+
+
+@pytest.mark.parametrize("bad", [None, 3, 2.5, b"talos", ["talos"]])
+def test_robot_name_of_wrong_type(bad: object) -> None:
+    with pytest.raises(InvalidInputError, match="name_or_path"):
+        ks.load_robot(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("bad", ["yes", 1, 0.5])
+def test_floating_base_must_be_a_bool(tmp_path: Path, bad: object) -> None:
+    path = write_urdf(tmp_path, ONE_JOINT.replace("LOWER", "-1").replace("UPPER", "1"))
+    with pytest.raises(InvalidInputError, match="floating_base"):
+        ks.load_robot(path, floating_base=bad)  # type: ignore[arg-type]
+
+
+def posture_calls(robot: ks.Robot) -> dict:
+    """Every public Robot method that takes a posture, as ``q -> result``."""
+    frame = robot.model.frames[robot.model.nframes - 1].name
+    return {
+        "check_posture": robot.check_posture,
+        "within_limits": robot.within_limits,
+        "to_configuration": robot.to_configuration,
+        "update_kinematics": robot.update_kinematics,
+        "frame_placement": lambda q: robot.frame_placement(q, frame),
+        "frame_position": lambda q: robot.frame_position(q, frame),
+        "frame_jacobian": lambda q: robot.frame_jacobian(q, frame),
+        "center_of_mass": robot.center_of_mass,
+        "collision_distances": robot.collision_distances,
+        "skin_world": robot.skin_world,
+    }
+
+
+@pytest.mark.parametrize("name", ["talos", "isac_arm"])
+def test_posture_of_strings_or_ragged_list_names_the_argument(robots: dict[str, ks.Robot], name: str) -> None:
+    """Issue 12, item 10: a posture of strings or a ragged list gave a NumPy error naming no argument."""
+    robot = robots[name]
+    strings = ["0.1"] * robot.nq
+    ragged = [[0.0, 0.1]] + [0.0] * (robot.nq - 1)
+    for label, call in posture_calls(robot).items():
+        for bad in (strings, ragged, "0.1", None, [None] * robot.nq, [True] * robot.nq):
+            with pytest.raises(InvalidInputError) as error:
+                call(bad)
+            message = str(error.value)
+            argument = "posture" if label == "check_posture" else "q"
+            assert message.startswith(argument), (label, message)
+
+
+BAD_BASE_POSES = {
+    "nan": np.full(7, np.nan),
+    "inf-position": [np.inf, 0, 1, 0, 0, 0, 1],
+    "zero-quaternion": [0, 0, 1, 0, 0, 0, 0],
+    "non-unit-quaternion": [0, 0, 1, 0, 0, 0, 5],
+    "slightly-non-unit": [0, 0, 1, 0, 0, 0, 1.001],
+    "short": [0, 0, 1, 0, 0, 1],
+    "strings": ["0"] * 7,
+}
+
+
+@pytest.mark.parametrize("bad", BAD_BASE_POSES.values(), ids=BAD_BASE_POSES.keys())
+def test_bad_base_pose_is_refused_by_every_method(robots: dict[str, ks.Robot], bad: object) -> None:
+    """Issue 12, item 1 (robot side): a NaN base pose gave min_distance 0.0; non-unit quaternions passed."""
+    robot = robots["talos"]
+    q = robot.posture("standing")
+    calls = {
+        "to_configuration": lambda: robot.to_configuration(q, bad),
+        "update_kinematics": lambda: robot.update_kinematics(q, bad),
+        "frame_placement": lambda: robot.frame_placement(q, robot.feet[0], bad),
+        "frame_position": lambda: robot.frame_position(q, robot.feet[0], bad),
+        "frame_jacobian": lambda: robot.frame_jacobian(q, robot.feet[0], base_pose=bad),
+        "center_of_mass": lambda: robot.center_of_mass(q, bad),
+        "collision_distances": lambda: robot.collision_distances(q, base_pose=bad),
+        "skin_world": lambda: robot.skin_world(q, bad),
+    }
+    for label, call in calls.items():
+        with pytest.raises(InvalidInputError, match="base_pose"):
+            call()
+        assert label
+
+
+def test_unit_quaternion_base_pose_is_accepted_and_used(robots: dict[str, ks.Robot]) -> None:
+    """A valid base pose moves the robot: the checks do not refuse it, nor lose it."""
+    robot = robots["talos"]
+    q = robot.posture("standing")
+    half = np.sqrt(0.5)
+    pose = np.array([0.3, -0.2, robot.base_pose[2], 0.0, 0.0, half, half])  # 90 degrees about z
+    configuration = robot.to_configuration(q, pose)
+    np.testing.assert_allclose(configuration[:7], pose, atol=1e-15)
+    moved = robot.frame_position(q, robot.feet[0], pose) - pose[:3]
+    still = robot.frame_position(q, robot.feet[0]) - robot.base_pose[:3]
+    np.testing.assert_allclose(moved, [-still[1], still[0], still[2]], atol=1e-12)
+
+
+def test_fixed_base_robot_refuses_a_base_pose(robots: dict[str, ks.Robot]) -> None:
+    robot = robots["isac_arm"]
+    with pytest.raises(InvalidInputError, match="fixed base"):
+        robot.collision_distances(robot.posture("rest"), base_pose=[0, 0, 0, 0, 0, 0, 1])
+
+
+@pytest.mark.parametrize("bad", ["0.01", None, np.nan, -0.01, [0.01]])
+def test_pair_margins_checks_the_margin(robots: dict[str, ks.Robot], bad: object) -> None:
+    with pytest.raises(InvalidInputError, match="margin"):
+        robots["isac_arm"].pair_margins(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        (lambda r: r.posture(["rest"]), "posture"),
+        (lambda r: r.frame_id(3), "frame"),
+        (lambda r: r.joint_index(None), "name"),
+        (lambda r: r.within_limits(r.posture("rest"), tolerance="0"), "tolerance"),
+        (lambda r: r.within_limits(r.posture("rest"), tolerance=-1.0), "tolerance"),
+        (lambda r: r.frame_jacobian(r.posture("rest"), "right_hand", reference="world"), "reference"),
+        (lambda r: r.frame_jacobian(r.posture("rest"), "right_hand", include_base=None), "include_base"),
+    ],
+)
+def test_name_and_option_arguments_are_checked(robots: dict[str, ks.Robot], call, argument: str) -> None:
+    with pytest.raises(InvalidInputError, match=argument):
+        call(robots["isac_arm"])
