@@ -11,14 +11,17 @@ from kinesynth.errors import (
 from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
 from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
 from kinesynth.solvers.timing import time_parameterize
-from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_trajectory
+from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
+from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
 __all__ = [
+    "CPGStates",
     "CollisionDistances",
     "FitReport",
+    "HopfNetwork",
     "InfeasibleError",
     "InvalidInputError",
     "KeyframeMotion",
@@ -35,6 +38,7 @@ __all__ = [
     "apply_edit",
     "list_robots",
     "load_robot",
+    "project_motion",
     "project_posture",
     "project_postures",
     "project_trajectory",
