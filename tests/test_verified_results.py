@@ -226,15 +226,42 @@ def verify_trajectory(
         if reported > truth.min_distance + FIGURE_TOLERANCE:
             problems.append(f"sample {t}: min_distance {reported!r} above the true {truth.min_distance!r}")
     if check_velocity:
-        step = np.abs(np.diff(positions, axis=0))
-        allowed = robot.velocity_limit * np.diff(out.times)[:, None] * (1 + TIMING_RTOL) + 1e-9
-        for t, j in np.argwhere(step > allowed)[:3]:
-            problems.append(
-                f"velocity: joint {robot.joint_names[j]} at sample {t}: {step[t, j] / np.diff(out.times)[t]:.4g} rad/s"
-            )
+        problems += velocity_problems(robot, traj.positions[:, columns], positions, out.times, result)
     changed = int((np.abs(positions - traj.positions[:, columns]).max(axis=1) > STILL).sum())
     if result.changed_samples != changed:
         problems.append(f"changed_samples {result.changed_samples}, true {changed}")
+    return problems
+
+
+def velocity_problems(
+    robot: ks.Robot, before: np.ndarray, after: np.ndarray, times: np.ndarray, result: ks.TrajectoryResult
+) -> list[str]:
+    """A projected trajectory meets the velocity limits, or reports each joint that exceeds them with its
+    true worst ratio (``velocity_exceedance``), and is never faster there than its input was."""
+    dt = np.diff(times)[:, None]
+    ratio = np.abs(np.diff(after, axis=0)) / (robot.velocity_limit * dt)
+    worst = ratio.max(axis=0, initial=0.0)
+    reported = dict(getattr(result, "velocity_exceedance", None) or {})
+    problems = []
+    for j in np.flatnonzero(worst > 1 + TIMING_RTOL):
+        name = robot.joint_names[j]
+        if name not in reported:
+            problems.append(f"velocity: joint {name} at {worst[j]:.4g} of its limit, not reported")
+        elif abs(reported[name] - worst[j]) > 1e-6 * max(1.0, worst[j]):
+            problems.append(f"velocity: joint {name} reported at {reported[name]!r}, true {worst[j]!r}")
+        faster = np.abs(np.diff(after[:, j])) > np.maximum(
+            robot.velocity_limit[j] * dt[:, 0] * (1 + TIMING_RTOL), np.abs(np.diff(before[:, j])) + 1e-9
+        )
+        if faster.any():
+            problems.append(
+                f"velocity: joint {name} faster than its input at interval {int(np.argmax(faster))}"
+            )
+    for name, value in reported.items():
+        j = robot.joint_names.index(name) if name in robot.joint_names else None
+        if j is None or worst[j] <= 1.0:
+            problems.append(
+                f"velocity_exceedance names {name!r} ({value!r}), which does not exceed its limit"
+            )
     return problems
 
 
