@@ -17,6 +17,8 @@ violations among them (target 0), ``InfeasibleError``s, other errors, and the ti
 ``i`` is drawn from ``numpy.random.default_rng([seed, i])``, so any one can be replayed with ``--only i``.
 
     python benchmarks/soak.py [--quick] [--requests N] [--seed S] [--only I] [--progress K]
+
+``benchmarks/run_all.py`` runs it with ``--quick``; the full soak is ``--requests 10000``.
 """
 
 from __future__ import annotations
@@ -186,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", type=int, default=None, help="run request I alone (to replay it)")
-    parser.add_argument("--progress", type=int, default=0, help="print a line every K requests (stderr)")
+    parser.add_argument("--progress", type=int, default=0, help="print the interim counts every K requests")
     args = parser.parse_args(argv)
     total = args.requests if args.requests is not None else QUICK_REQUESTS if args.quick else DEFAULT_REQUESTS
     soak = Soak(load_verifiers(), args.seed)
@@ -198,9 +200,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     start = time.perf_counter()
     for done, index in enumerate(indices, 1):
         soak.request(index)
-        if args.progress and done % args.progress == 0:
-            elapsed = time.perf_counter() - start
-            print(f"{done} requests, {elapsed:.0f} s", file=sys.stderr, flush=True)
+        if args.progress and done % args.progress == 0 and done < len(indices):
+            print(f"\n# interim, after {done} of {len(indices)} requests", flush=True)
+            report(soak, time.perf_counter() - start, done)
+            sys.stdout.flush()
     report(soak, time.perf_counter() - start, len(indices))
 
 
