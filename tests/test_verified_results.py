@@ -120,13 +120,26 @@ def frame_placement(robot: ks.Robot, configuration: np.ndarray, frame: str) -> p
     return data.oMf[robot.model.getFrameId(frame)].copy()
 
 
-def shape_vertices(geometry: coal.CollisionGeometry) -> np.ndarray:
-    if isinstance(geometry, coal.ConvexBase):
-        return np.asarray(geometry.points(), dtype=float)
-    if isinstance(geometry, coal.Box):
-        corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-        return corners * np.asarray(geometry.halfSide, dtype=float)
-    raise AssertionError(f"no vertices for {type(geometry).__name__}")
+def lowest_candidates(geometry: coal.CollisionGeometry, placement: pin.SE3) -> np.ndarray:
+    """World points of a shape among which are its lowest: vertices of polyhedra; for round shapes the
+    bottom of each end sphere (sphere, capsule) or points of the end rims (cylinder)."""
+    if isinstance(geometry, coal.ConvexBase | coal.Box):
+        if isinstance(geometry, coal.Box):
+            corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+            local = corners * np.asarray(geometry.halfSide, dtype=float)
+        else:
+            local = np.asarray(geometry.points(), dtype=float)
+        return local @ placement.rotation.T + placement.translation
+    if isinstance(geometry, coal.Sphere | coal.Capsule):
+        half = float(getattr(geometry, "halfLength", 0.0))
+        ends = np.array([placement.act(np.array([0.0, 0.0, s * half])) for s in (-1.0, 1.0)])
+        return ends - [0.0, 0.0, float(geometry.radius)]
+    if isinstance(geometry, coal.Cylinder):
+        angle = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+        rim = float(geometry.radius) * np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=1)
+        local = np.vstack([rim + np.array([0.0, 0.0, s * float(geometry.halfLength)]) for s in (-1.0, 1.0)])
+        return local @ placement.rotation.T + placement.translation
+    raise AssertionError(f"no lowest points for {type(geometry).__name__}")
 
 
 def sole_hull(robot: ks.Robot, configuration: np.ndarray) -> ConvexHull:
@@ -140,8 +153,7 @@ def sole_hull(robot: ks.Robot, configuration: np.ndarray) -> ConvexHull:
         joint = model.frames[model.getFrameId(frame)].parentJoint
         cloud = np.vstack(
             [
-                shape_vertices(o.geometry) @ geometry_data.oMg[g].rotation.T
-                + geometry_data.oMg[g].translation
+                lowest_candidates(o.geometry, geometry_data.oMg[g])
                 for g, o in enumerate(geometry.geometryObjects)
                 if o.parentJoint == joint
             ]
