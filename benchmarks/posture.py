@@ -9,7 +9,7 @@ For talos and g1, seeded requests (``--requests N``, default 200, 20 with ``--qu
   head; not clipped), with both feet held at their standing placement and the centre of mass over
   the support polygon: ``project_posture(robot, q, fixed_frames="feet", balance=True, start=standing)``.
 
-Methods: ours with the OSQP backend (the default) and the DAQP backend (every request), ours with the cvxpy backend (the first
+Methods: ours with the DAQP backend (the default) and the OSQP backend (every request), ours with the cvxpy backend (the first
 ``--cvxpy-requests`` of each set; 5 with ``--quick``) and PlaCo (every request; see
 ``placo_peer.py`` for its configuration). PlaCo starts where ours starts (the request clipped to
 the limits, or standing for the feet set); when ours cannot get feasible from there it restarts from

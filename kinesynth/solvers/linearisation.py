@@ -9,7 +9,9 @@ mass against the support polygon) and, in the step dq, the QP
                Jlog6(M_f*⁻¹ M_f) J_f dq = −log(M_f*⁻¹ M_f)   for each fixed frame f,
                A_s (c_xy + J_com,xy dq) ≤ b_s − balance_margin,
 
-with its elastic relaxation for infeasible iterates, solved through persistent QP workspaces.
+stacked from the row families of :mod:`kinesynth.solvers.rows` (joint limits, collision distance, fixed
+frames, balance), with its elastic relaxation for infeasible iterates, solved in the QP layer
+(:mod:`kinesynth.solvers.qp`) through persistent workspaces keyed by the problem's pattern.
 """
 
 from __future__ import annotations

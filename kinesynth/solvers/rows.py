@@ -151,17 +151,17 @@ def collision_distance(
     """
     near = np.flatnonzero(distances.distance < activation)
     row_pattern = ~chain_kinematics(robot).common[columns]
+    size = max(slots, len(near))
+    A, lower = np.zeros((size, len(columns))), np.full(size, -np.inf)
     if len(near):
         rows = distance_jacobian(robot, configuration, distances, near, columns)
         reach = np.abs(rows).sum(axis=1) * radius
-        lower = np.minimum(
+        A[: len(near)] = rows
+        lower[: len(near)] = np.minimum(
             pair_margins[near] + buffer - distances.distance[near], np.minimum(max_push, reach)
         )
-    else:
-        rows, lower = np.zeros((0, len(columns))), np.zeros(0)
-    names = [f"collision:{'|'.join(distances.pair_names[k])}" for k in near]
-    block = RowBlock(rows, lower, np.inf, names, soft=True, pattern=np.broadcast_to(row_pattern, rows.shape))
-    return block.padded(max(slots, len(near)), row_pattern=row_pattern)
+    names = [f"collision:{'|'.join(distances.pair_names[k])}" for k in near] + ["unused"] * (size - len(near))
+    return RowBlock(A, lower, np.inf, names, soft=True, pattern=np.broadcast_to(row_pattern, A.shape))
 
 
 # ----------------------------------------------------------------------------------- fixed frames

@@ -29,6 +29,16 @@ def expand_names(names: str | Sequence[str], rows: int) -> tuple[str, ...]:
     return out
 
 
+def bounds_vector(value: float | np.ndarray, rows: int, name: str) -> np.ndarray:
+    """A row block's ``lower`` or ``upper``: one number a row (a scalar applies to every row)."""
+    if np.ndim(value) == 0:
+        return np.full(rows, float(value))
+    vector = np.asarray(value, dtype=float)
+    if vector.shape != (rows,):
+        raise InvalidInputError(f"a row block's {name} must have shape ({rows},), got {vector.shape}")
+    return vector
+
+
 def pattern_digest(*arrays: np.ndarray) -> bytes:
     """A short digest of index or mask arrays (part of a workspace key)."""
     digest = hashlib.blake2b(digest_size=16)
@@ -68,8 +78,7 @@ class RowBlock:
         if matrix.ndim != 2:
             raise InvalidInputError(f"a row block's A must be 2-D, got shape {matrix.shape}")
         m = matrix.shape[0]
-        low = np.broadcast_to(np.asarray(lower, dtype=float), (m,))
-        up = np.broadcast_to(np.asarray(upper, dtype=float), (m,))
+        low, up = bounds_vector(lower, m, "lower"), bounds_vector(upper, m, "upper")
         if pattern is not None and (sp.issparse(matrix) or np.shape(pattern) != matrix.shape):
             raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
         object.__setattr__(self, "A", matrix)

@@ -50,24 +50,21 @@ class QPProblem:
                 )
         self.relaxed = relaxed
         self.primal = n if primal is None else primal
+        #: Whether any block (or P) is sparse: the stacked A is then a CSC matrix.
+        self.sparse = sp.issparse(self.P) or any(block.sparse for block in self.blocks)
 
     # ------------------------------------------------------------------------------ stacked data
     @property
     def n(self) -> int:
         return self.q.shape[0]
 
-    @property
+    @cached_property
     def m(self) -> int:
         return sum(block.shape[0] for block in self.blocks)
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.m, self.n
-
-    @property
-    def sparse(self) -> bool:
-        """Whether any block (or P) is sparse: the stacked A is then a CSC matrix."""
-        return sp.issparse(self.P) or any(block.sparse for block in self.blocks)
 
     @cached_property
     def A(self) -> Matrix:
