@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -399,10 +399,11 @@ def solve_step(
         relaxed = solve(relaxed_problem, "cvxpy")  # the interior-point reference is slower but never stalls
     if relaxed.status != Status.SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
         conflicts = conflicts or solve(problem, "osqp", cache).conflicts
-        return replace(relaxed, conflicts=conflicts), problem
+        relaxed.conflicts = conflicts
+        return relaxed, problem
     n, m = problem.n, problem.m
     x, y = relaxed.x[:n], relaxed.y[:m]
-    step = QPResult(x, Status.SOLVED, relaxed.iterations, problem.objective(x), problem.active(x, y), (), y)
+    step = QPResult(x, Status.SOLVED, relaxed.iterations, problem.objective(x), None, (), y, problem)
     stretched = relaxed_problem.stretched(relaxed.x)
     if stretched:
         holding = [name for name in step.active if not name.startswith(("collision", "balance"))]

@@ -7,9 +7,7 @@ patterns, never from where a caller put them.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,36 +38,26 @@ def bounds_vector(value: float | np.ndarray, rows: int, name: str) -> np.ndarray
 
 
 def pattern_digest(*arrays: np.ndarray) -> bytes:
-    """A short digest of index or mask arrays (part of a workspace key)."""
-    digest = hashlib.blake2b(digest_size=16)
-    for array in arrays:
-        digest.update(np.ascontiguousarray(array).view(np.uint8))
-        digest.update(b"|")
-    return digest.digest()
+    """The bytes of index or mask arrays, joined: an exact (collision-free) part of a workspace key."""
+    return b"|".join(np.ascontiguousarray(array).tobytes() for array in arrays)
 
 
-@dataclass(frozen=True)
 class RowBlock:
     """Rows ``lower ≤ A x ≤ upper`` (±inf allowed), named; ``soft`` rows are relaxed by the elastic QP.
 
     ``A`` is a dense ndarray or a scipy.sparse matrix (m, n). For a dense ``A``, ``pattern`` (a boolean
     (m, n) mask, default all True) says where its entries may be nonzero on any call with this shape;
-    a sparse ``A``'s pattern is its stored structure (explicit zeros included).
+    a sparse ``A``'s pattern is its stored structure (explicit zeros included). Treat a block as
+    immutable once made.
     """
 
-    A: Matrix
-    lower: np.ndarray
-    upper: np.ndarray
-    names: tuple[str, ...]
-    soft: bool = False
-    pattern: np.ndarray | None = None
-    _key: bytes | None = field(default=None, repr=False, compare=False)
+    __slots__ = ("A", "_key", "lower", "names", "pattern", "soft", "upper")
 
     def __init__(
         self,
         A: Matrix,
-        lower: np.ndarray,
-        upper: np.ndarray,
+        lower: float | np.ndarray,
+        upper: float | np.ndarray,
         names: str | Sequence[str],
         soft: bool = False,
         pattern: np.ndarray | None = None,
@@ -78,16 +66,19 @@ class RowBlock:
         if matrix.ndim != 2:
             raise InvalidInputError(f"a row block's A must be 2-D, got shape {matrix.shape}")
         m = matrix.shape[0]
-        low, up = bounds_vector(lower, m, "lower"), bounds_vector(upper, m, "upper")
         if pattern is not None and (sp.issparse(matrix) or np.shape(pattern) != matrix.shape):
             raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
-        object.__setattr__(self, "A", matrix)
-        object.__setattr__(self, "lower", low)
-        object.__setattr__(self, "upper", up)
-        object.__setattr__(self, "names", expand_names(names, m))
-        object.__setattr__(self, "soft", bool(soft))
-        object.__setattr__(self, "pattern", None if pattern is None else np.asarray(pattern, dtype=bool))
-        object.__setattr__(self, "_key", None)
+        self.A = matrix
+        self.lower = bounds_vector(lower, m, "lower")
+        self.upper = bounds_vector(upper, m, "upper")
+        self.names = expand_names(names, m)
+        self.soft = bool(soft)
+        self.pattern = None if pattern is None else np.asarray(pattern, dtype=bool)
+        self._key: bytes | None = None
+
+    def __repr__(self) -> str:
+        kind = "sparse" if self.sparse else "dense"
+        return f"RowBlock({self.shape[0]}×{self.shape[1]} {kind}, {'soft' if self.soft else 'hard'}, {self.names[:2]}...)"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -107,12 +98,9 @@ class RowBlock:
         """This block's part of a workspace key: its shape, softness and pattern."""
         if self._key is None:
             if self.sparse:
-                digest = pattern_digest(self.A.indptr, self.A.indices)
-            elif self.pattern is None:
-                digest = b"dense"
+                self._key = pattern_digest(self.A.indptr, self.A.indices)
             else:
-                digest = pattern_digest(np.packbits(self.pattern))
-            object.__setattr__(self, "_key", digest)
+                self._key = b"dense" if self.pattern is None else pattern_digest(self.pattern)
         return (self.shape, self.soft, self._key)
 
     def padded(self, rows: int, name: str = "unused", row_pattern: np.ndarray | None = None) -> RowBlock:

@@ -113,13 +113,16 @@ class QPProblem:
         """Where a dense P's upper triangle may be nonzero: its nonzeros and the diagonal."""
         return np.triu(self.P != 0) | np.eye(self.n, dtype=bool)
 
-    def key(self) -> tuple:
-        """A workspace key: the blocks' shapes, softness and patterns, and P's pattern."""
+    def key(self, patterns: bool = True) -> tuple:
+        """A workspace key: the blocks' shapes and softness and, with ``patterns`` (for backends whose
+        workspace is set up for a sparsity pattern), the blocks' and P's patterns."""
+        form = "elastic" if self.primal != self.n else "exact"
+        if not patterns:
+            return (form, self.n, self.sparse, tuple((block.shape, block.soft) for block in self.blocks))
         if self.sparse:
             p_key = pattern_digest(self.P_upper.indptr, self.P_upper.indices)
         else:
-            p_key = pattern_digest(np.packbits(self.P_mask))
-        form = "elastic" if self.primal != self.n else "exact"
+            p_key = pattern_digest(self.P_mask)
         return (form, self.n, p_key, self.sparse, tuple(block.key() for block in self.blocks))
 
     # ------------------------------------------------------------------------------ evaluation
@@ -135,7 +138,17 @@ class QPProblem:
             np.abs(values - self.upper) < BOUND_TOLERANCE
         )
         rows = np.flatnonzero(at_bound & (np.abs(y) > MULTIPLIER_TOLERANCE))
-        return tuple(dict.fromkeys(self.names[i] for i in rows))
+        starts = self.block_starts
+        blocks = np.searchsorted(starts, rows, side="right") - 1
+        names = (
+            self.blocks[b].names[r - starts[b]] for r, b in zip(rows.tolist(), blocks.tolist(), strict=True)
+        )
+        return tuple(dict.fromkeys(names))
+
+    @cached_property
+    def block_starts(self) -> list[int]:
+        """The first row of each block."""
+        return np.cumsum([0] + [block.shape[0] for block in self.blocks]).tolist()
 
     def certificate_rows(self, certificate: np.ndarray, relative: float = 1e-6) -> tuple[str, ...]:
         """Names of the rows a Farkas certificate of primal infeasibility puts weight on."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass, field
 
 import numpy as np
 
@@ -26,6 +26,9 @@ BACKENDS: dict[str, Callable[[QPProblem], Workspace]] = {
     "cvxpy": CvxpyWorkspace,
 }
 
+#: Backends whose workspace is set up for a sparsity pattern (the others need only the block shapes).
+PATTERN_BACKENDS = (OSQPWorkspace,)
+
 #: The backend that certifies infeasibility for backends that give no certificate (DAQP).
 CERTIFYING_BACKEND = "osqp"
 
@@ -34,15 +37,31 @@ CERTIFYING_BACKEND = "osqp"
 class QPResult:
     """One solve: ``x`` (NaN unless solved), ``status``, the backend's ``iterations``, the ``objective``
     ½xᵀPx + qᵀx, the ``active`` rows (at a bound with a nonzero multiplier) by name, and when infeasible
-    the ``conflicts``: the rows a Farkas certificate puts weight on. ``y``: one multiplier a row."""
+    the ``conflicts``: the rows a Farkas certificate puts weight on. ``y``: one multiplier a row.
+
+    ``active`` is worked out from ``problem`` when first read (most SQP steps never ask for it), or
+    given explicitly.
+    """
 
     x: np.ndarray
     status: Status
     iterations: int
     objective: float
-    active: tuple[str, ...]
+    active_rows: InitVar[tuple[str, ...] | None]
     conflicts: tuple[str, ...]
     y: np.ndarray
+    problem: QPProblem | None = field(default=None, repr=False, compare=False)
+    _active: tuple[str, ...] | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self, active_rows: tuple[str, ...] | None) -> None:
+        self._active = None if active_rows is None else tuple(active_rows)
+
+    @property
+    def active(self) -> tuple[str, ...]:
+        if self._active is None:
+            solved = self.problem is not None and self.status == Status.SOLVED
+            self._active = self.problem.active(self.x, self.y) if solved else ()  # type: ignore[union-attr]
+        return self._active
 
     @property
     def solved(self) -> bool:
@@ -57,7 +76,7 @@ class WorkspaceCache:
         self._workspaces: OrderedDict[tuple, Workspace] = OrderedDict()
 
     def workspace(self, backend: str, problem: QPProblem) -> Workspace:
-        key = (backend, problem.key())
+        key = (backend, problem.key(patterns=BACKENDS[backend] in PATTERN_BACKENDS))
         found = self._workspaces.get(key)
         if found is None:
             found = self._workspaces[key] = BACKENDS[backend](problem)
@@ -91,15 +110,7 @@ def result_of(
     problem: QPProblem, raw: RawSolution, backend: str, cache: WorkspaceCache | None, certify: bool
 ) -> QPResult:
     if raw.status == Status.SOLVED:
-        return QPResult(
-            raw.x,
-            raw.status,
-            raw.iterations,
-            problem.objective(raw.x),
-            problem.active(raw.x, raw.y),
-            (),
-            raw.y,
-        )
+        return QPResult(raw.x, raw.status, raw.iterations, problem.objective(raw.x), None, (), raw.y, problem)
     conflicts: tuple[str, ...] = ()
     if raw.certificate is not None:
         conflicts = problem.certificate_rows(raw.certificate)
