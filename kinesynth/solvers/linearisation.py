@@ -9,14 +9,16 @@ mass against the support polygon) and, in the step dq, the QP
                Jlog6(M_f*⁻¹ M_f) J_f dq = −log(M_f*⁻¹ M_f)   for each fixed frame f,
                A_s (c_xy + J_com,xy dq) ≤ b_s − balance_margin,
 
-with its elastic relaxation for infeasible iterates, solved through persistent QP workspaces.
+stacked from the row families of :mod:`kinesynth.solvers.rows` (joint limits, collision distance, fixed
+frames, balance), with its elastic relaxation for infeasible iterates, solved in the QP layer
+(:mod:`kinesynth.solvers.qp`) through persistent workspaces keyed by the problem's pattern.
 """
 
 from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -397,10 +399,11 @@ def solve_step(
         relaxed = solve(relaxed_problem, "cvxpy")  # the interior-point reference is slower but never stalls
     if relaxed.status != Status.SOLVED:  # the hard rows alone conflict: name them from OSQP's certificate
         conflicts = conflicts or solve(problem, "osqp", cache).conflicts
-        return replace(relaxed, conflicts=conflicts), problem
+        relaxed.conflicts = conflicts
+        return relaxed, problem
     n, m = problem.n, problem.m
     x, y = relaxed.x[:n], relaxed.y[:m]
-    step = QPResult(x, Status.SOLVED, relaxed.iterations, problem.objective(x), problem.active(x, y), (), y)
+    step = QPResult(x, Status.SOLVED, relaxed.iterations, problem.objective(x), None, (), y, problem)
     stretched = relaxed_problem.stretched(relaxed.x)
     if stretched:
         holding = [name for name in step.active if not name.startswith(("collision", "balance"))]
