@@ -17,8 +17,8 @@ import csv
 import io
 import json
 import math
-import numbers
 import os
+import re
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -30,6 +30,7 @@ from scipy.interpolate import CubicSpline
 
 from kinesynth.errors import InvalidInputError, TrajectoryFileError
 from kinesynth.io import atomic_write
+from kinesynth.validation import as_float_array, check_choice, check_nonnegative, check_positive, describe
 
 __all__ = ["INTERPOLATION_KINDS", "Trajectory", "uniform_times"]
 
@@ -37,6 +38,9 @@ FloatArray = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 INTERPOLATION_KINDS = ("linear", "cubic")
+DERIVATIVE_METHODS = ("auto", "exact", "finite_differences")
+#: What ``format="joint_trajectory"`` writes as velocities and accelerations (``derivatives=``).
+EXPORT_DERIVATIVES = ("exact", "finite_differences", "none")
 MAX_SAMPLES = 10_000_000  # guard against a mistyped rate allocating gigabytes
 JSON_FORMAT_TAG = "kinesynth.trajectory"
 JSON_VERSION = 1
@@ -52,13 +56,7 @@ def _num(value: float) -> str:
 
 def _float_array(value: ArrayLike, field: str) -> FloatArray:
     """A float64 copy of ``value``; reject ragged, non-numeric and boolean input."""
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as err:
-        raise InvalidInputError(f"{field} cannot be read as a numeric array: {err}") from None
-    if raw.dtype.kind not in "iuf":
-        raise InvalidInputError(f"{field} must contain real numbers, got an array of dtype {raw.dtype}")
-    return np.array(raw, dtype=np.float64)
+    return as_float_array(value, field)
 
 
 def validate_times(
@@ -133,9 +131,7 @@ def validate_positions(
 
 def check_kind(kind: str, valid: Sequence[str], field: str = "kind") -> str:
     """Return ``kind`` if it is one of ``valid``, else raise naming the valid ones."""
-    if not isinstance(kind, str) or kind not in valid:
-        raise InvalidInputError(f"{field} must be one of {', '.join(map(repr, valid))}; got {kind!r}")
-    return kind
+    return check_choice(kind, field, valid)
 
 
 def check_query_times(t: ArrayLike, start: float, end: float, field: str = "t") -> FloatArray:
@@ -156,11 +152,7 @@ def check_query_times(t: ArrayLike, start: float, end: float, field: str = "t") 
 
 def check_rate(rate_hz: float) -> float:
     """Return ``rate_hz`` as a float if it is a finite number > 0."""
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, numbers.Real) or not rate_hz > 0:
-        raise InvalidInputError(f"rate_hz must be a finite number > 0 (Hz), got {rate_hz!r}")
-    if not math.isfinite(rate_hz):
-        raise InvalidInputError(f"rate_hz must be a finite number > 0 (Hz), got {rate_hz!r}")
-    return float(rate_hz)
+    return check_positive(rate_hz, "rate_hz", unit="(Hz)")
 
 
 def uniform_times(start: float, end: float, rate_hz: float) -> FloatArray:
@@ -203,19 +195,42 @@ def linear_interpolate(times: FloatArray, values: FloatArray, q: FloatArray) -> 
 # Trajectory
 # ----------------------------------------------------------------------------------------------------
 class Trajectory:
-    """Joint positions sampled at strictly increasing times; immutable (arrays are read-only)."""
+    """Joint positions sampled at strictly increasing times; immutable (arrays are read-only).
 
-    __slots__ = ("_names", "_positions", "_spline", "_times")
+    A timed trajectory (``time_parameterize``) also carries its timing law's exact ``velocities`` and
+    ``accelerations`` (T, n), given together or not at all; :attr:`has_derivatives` says which.
+    """
 
-    def __init__(self, times: ArrayLike, positions: ArrayLike, joint_names: Sequence[str]) -> None:
+    __slots__ = ("_accelerations", "_names", "_positions", "_spline", "_times", "_velocities")
+
+    def __init__(
+        self,
+        times: ArrayLike,
+        positions: ArrayLike,
+        joint_names: Sequence[str],
+        velocities: ArrayLike | None = None,
+        accelerations: ArrayLike | None = None,
+    ) -> None:
         t = validate_times(times)
         names = validate_joint_names(joint_names)
         p = validate_positions(positions, t, names)
-        t.setflags(write=False)
-        p.setflags(write=False)
+        if (velocities is None) != (accelerations is None):
+            raise InvalidInputError(
+                "velocities and accelerations must be given together (a timing law's derivatives) or not at "
+                f"all; got velocities={describe(velocities, 30)} and accelerations={describe(accelerations, 30)}"
+            )
+        v = a = None
+        if velocities is not None and accelerations is not None:
+            v = validate_positions(velocities, t, names, field="velocities")
+            a = validate_positions(accelerations, t, names, field="accelerations")
+        for array in (t, p, v, a):
+            if array is not None:
+                array.setflags(write=False)
         self._times = t
         self._positions = p
         self._names = names
+        self._velocities = v
+        self._accelerations = a
         self._spline: CubicSpline | None = None
 
     # --- properties ---------------------------------------------------------------------------------
@@ -283,7 +298,9 @@ class Trajectory:
         return np.asarray(self._cubic()(q), dtype=np.float64)
 
     def resample(self, times: ArrayLike, kind: str = "linear") -> Trajectory:
-        """A new trajectory at ``times`` (strictly increasing, within [start_time, end_time])."""
+        """A new trajectory at ``times`` (strictly increasing, within [start_time, end_time]).
+
+        Positions only: interpolated samples are not on the timing law, so exact derivatives are dropped."""
         new_times = validate_times(times)
         return Trajectory(new_times, self.at(new_times, kind), self._names)
 
@@ -294,17 +311,38 @@ class Trajectory:
         return self.resample(uniform_times(self.start_time, self.end_time, rate_hz), kind)
 
     # --- derivatives --------------------------------------------------------------------------------
-    def velocities(self) -> FloatArray:
-        """Velocities (T, n) by finite differences (``np.gradient`` over the non-uniform times)."""
+    @property
+    def has_derivatives(self) -> bool:
+        """True if the trajectory carries its timing law's exact velocities and accelerations."""
+        return self._velocities is not None
+
+    def velocities(self, method: str = "auto") -> FloatArray:
+        """Velocities (T, n). ``method``: ``"exact"`` (the carried derivatives of the timing law; an error
+        if there are none), ``"finite_differences"`` (``np.gradient`` over the non-uniform times) or
+        ``"auto"`` (exact when carried, else finite differences)."""
+        if self._use_exact(method):
+            return self._velocities  # type: ignore[return-value]
         if self.n_samples < 2:
             return np.zeros_like(self._positions)
         return np.gradient(self._positions, self._times, axis=0)
 
-    def accelerations(self) -> FloatArray:
-        """Accelerations (T, n): ``np.gradient`` applied to :meth:`velocities`."""
+    def accelerations(self, method: str = "auto") -> FloatArray:
+        """Accelerations (T, n); ``method`` as for :meth:`velocities` (finite differences: ``np.gradient``
+        applied to the finite-difference velocities)."""
+        if self._use_exact(method):
+            return self._accelerations  # type: ignore[return-value]
         if self.n_samples < 2:
             return np.zeros_like(self._positions)
-        return np.gradient(self.velocities(), self._times, axis=0)
+        return np.gradient(self.velocities("finite_differences"), self._times, axis=0)
+
+    def _use_exact(self, method: str) -> bool:
+        check_choice(method, "method", DERIVATIVE_METHODS)
+        if method == "exact" and not self.has_derivatives:
+            raise InvalidInputError(
+                "method='exact' needs a trajectory that carries its timing law's derivatives (the output of "
+                "time_parameterize); this one has none: use method='finite_differences'"
+            )
+        return method != "finite_differences" and self.has_derivatives
 
     # --- comparison ---------------------------------------------------------------------------------
     def select(self, joint_names: Sequence[str]) -> Trajectory:
@@ -314,7 +352,15 @@ class Trajectory:
         if unknown:
             raise InvalidInputError(f"unknown joint name(s) {unknown}; available: {list(self._names)}")
         columns = [self._names.index(name) for name in names]
-        return Trajectory(self._times, self._positions[:, columns], names)
+        if self._velocities is None or self._accelerations is None:
+            return Trajectory(self._times, self._positions[:, columns], names)
+        return Trajectory(
+            self._times,
+            self._positions[:, columns],
+            names,
+            self._velocities[:, columns],
+            self._accelerations[:, columns],
+        )
 
     def _matching(self, other: Trajectory) -> Trajectory:
         """``other`` with its columns in self's joint order; raise if the name sets differ."""
@@ -358,9 +404,44 @@ class Trajectory:
         )
 
     # --- files --------------------------------------------------------------------------------------
-    def save(self, path: PathLike, format: str | None = None) -> None:
-        """Write to ``path`` atomically; ``format`` defaults to the suffix (.csv, .json, .npz)."""
-        writer = _WRITERS[_resolve_format(path, format, _WRITERS)]
+    def save(
+        self,
+        path: PathLike,
+        format: str | None = None,
+        *,
+        derivatives: str | None = None,
+        stamp: float | None = None,
+    ) -> None:
+        """Write to ``path`` atomically; ``format`` defaults to the suffix (.csv, .json, .npz).
+
+        What each format stores: CSV the times and positions only; JSON and NPZ also the exact
+        velocities and accelerations when the trajectory carries them (fields/arrays ``velocities`` and
+        ``accelerations``, absent otherwise). ``format="joint_trajectory"`` (ROS 2 JSON) only:
+        ``derivatives`` chooses the points' velocities and accelerations: ``"exact"`` (the default for a
+        timed trajectory; an error for one without derivatives), ``"finite_differences"`` (by request:
+        ``np.gradient`` of the samples) or ``"none"`` (empty lists); ``stamp`` (s, >= 0) is the
+        ``header.stamp``, zero ("start now") unless given. ``time_from_start`` counts from the first sample.
+        """
+        fmt = _resolve_format(path, format, _WRITERS)
+        if fmt != "joint_trajectory" and (derivatives is not None or stamp is not None):
+            raise InvalidInputError(
+                f"derivatives= and stamp= apply to format 'joint_trajectory' only, not {fmt!r}"
+            )
+        if fmt == "joint_trajectory":
+            choice = check_choice(
+                "exact" if derivatives is None else derivatives, "derivatives", EXPORT_DERIVATIVES
+            )
+            if choice == "exact" and not self.has_derivatives:
+                raise InvalidInputError(
+                    "this trajectory has no timing-law velocities and accelerations (it is untimed, or was "
+                    "resampled); time it with time_parameterize, or pass derivatives='finite_differences' "
+                    "(estimates from the samples) or derivatives='none' (positions only)"
+                )
+            start = 0 if stamp is None else round(check_nonnegative(stamp, "stamp", unit="s") * 1e9)
+            ros_start = _ros_time(start, "stamp")
+            atomic_write(Path(path), lambda fh: _write_joint_trajectory(self, fh, choice, ros_start))
+            return
+        writer = _WRITERS[fmt]
         atomic_write(Path(path), lambda fh: writer(self, fh))
 
     @classmethod
@@ -384,11 +465,13 @@ class Trajectory:
 
 # ----------------------------------------------------------------------------------------------------
 # File formats. A writer gets the trajectory and a binary file; a reader gets the path and returns
-# (times, positions, joint_names). To add ROS 2 JSON, register format "joint_trajectory" in both
+# (times, positions, joint_names, velocities, accelerations). To add ROS 2 JSON, register format "joint_trajectory" in both
 # tables; it has no suffix of its own (.json is ours), so it is chosen only by ``format=``.
 # ----------------------------------------------------------------------------------------------------
 Writer = Callable[[Trajectory, BinaryIO], None]
-Reader = Callable[[Path], tuple[ArrayLike, ArrayLike, list[str]]]
+#: A reader's result: times, positions, joint names, then velocities and accelerations (or None, None).
+Contents = tuple[ArrayLike, ArrayLike, list[str], ArrayLike | None, ArrayLike | None]
+Reader = Callable[[Path], Contents]
 
 
 def _file_error(path: Path, message: str) -> TrajectoryFileError:
@@ -406,13 +489,19 @@ def _write_csv(traj: Trajectory, fh: BinaryIO) -> None:
     text.detach()
 
 
+#: A CSV cell as ``save`` writes it (``%.17g``): no digit separators, no hexadecimal, no spaces inside.
+_CSV_NUMBER = re.compile(
+    r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)\s*", re.IGNORECASE | re.ASCII
+)
+
+
 def _csv_header(path: Path, header: list[str] | None) -> list[str]:
     if header is None:
         raise _file_error(path, "empty file; expected a header row 'time,<joint names...>'")
     if not header or header[0].strip() != "time":
         first = header[0] if header else ""
         raise _file_error(path, f"line 1: first header column must be 'time', got {first!r}")
-    names = [cell.strip() for cell in header[1:]]
+    names = list(header[1:])  # as written: a name's own spaces are part of it
     if not names:
         raise _file_error(path, "line 1: header has no joint columns; expected 'time,<joint names...>'")
     try:
@@ -429,19 +518,21 @@ def _csv_row(path: Path, line: int, row: list[str], columns: list[str]) -> list[
         )
     values = []
     for col, (cell, name) in enumerate(zip(row, columns, strict=True), start=1):
-        try:
-            value = float(cell)
-        except ValueError:
+        if not _CSV_NUMBER.fullmatch(cell):
             raise _file_error(
-                path, f"line {line}, column {col} ({name!r}): {cell!r} is not a number"
-            ) from None
+                path,
+                f"line {line}, column {col} ({name!r}): {cell!r} is not a number (decimal digits with an "
+                "optional sign, point and exponent, as written by save)",
+            )
+        value = float(cell)
         if not math.isfinite(value):
             raise _file_error(path, f"line {line}, column {col} ({name!r}): {cell!r} is not finite")
         values.append(value)
     return values
 
 
-def _read_csv(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+def _read_csv(path: Path) -> Contents:
+    _check_complete(path)
     with open(path, encoding="utf-8-sig", newline="") as fh:
         reader = csv.reader(fh, strict=True)
         try:
@@ -457,17 +548,39 @@ def _read_csv(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
     if not rows:
         raise _file_error(path, "no data rows after the header")
     data = np.array(rows, dtype=np.float64)
-    return data[:, 0], data[:, 1:], names
+    return data[:, 0], data[:, 1:], names, None, None
+
+
+def _check_complete(path: Path) -> None:
+    """Refuse a CSV file whose last row is not ended by a line break: ``save`` ends every row with one,
+    so a file without it was cut short (its last number may be truncated, unnoticeably)."""
+    with open(path, "rb") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        if size == 0:
+            return
+        fh.seek(size - 1)
+        last = fh.read(1)
+    if last not in (b"\n", b"\r"):
+        raise _file_error(
+            path,
+            "the last row does not end with a line break: the file looks truncated (save ends every row "
+            "with one); re-export it, or end the last row with a line break if it is complete",
+        )
 
 
 def _write_json(traj: Trajectory, fh: BinaryIO) -> None:
-    doc = {
+    """Fields ``joint_names``, ``times``, ``positions``, and ``velocities``/``accelerations`` (rows like
+    ``positions``) when the trajectory carries its timing law's derivatives."""
+    doc: dict[str, object] = {
         "joint_names": traj.joint_names,
         "times": traj.times.tolist(),
         "positions": traj.positions.tolist(),
         "format": JSON_FORMAT_TAG,
         "version": JSON_VERSION,
     }
+    if traj.has_derivatives:
+        doc["velocities"] = traj.velocities("exact").tolist()
+        doc["accelerations"] = traj.accelerations("exact").tolist()
     fh.write((json.dumps(doc, allow_nan=False) + "\n").encode("utf-8"))
 
 
@@ -484,14 +597,29 @@ def _json_vector(path: Path, field: str, values: object) -> list[float]:
     return values
 
 
-def _json_matrix(path: Path, values: object, width: int) -> list[list[float]]:
+def _json_matrix(path: Path, values: object, width: int, field: str = "positions") -> list[list[float]]:
     if not isinstance(values, list):
-        raise _file_error(path, f"field 'positions' must be a list of rows, got {type(values).__name__}")
+        raise _file_error(path, f"field {field!r} must be a list of rows, got {type(values).__name__}")
     for i, row in enumerate(values):
-        _json_vector(path, f"positions[{i}]", row)
+        _json_vector(path, f"{field}[{i}]", row)
         if len(row) != width:
-            raise _file_error(path, f"field 'positions[{i}]' has {len(row)} values, expected {width}")
+            raise _file_error(path, f"field '{field}[{i}]' has {len(row)} values, expected {width}")
     return values
+
+
+def _json_derivatives(path: Path, doc: dict, width: int) -> tuple[list | None, list | None]:
+    """The optional ``velocities`` and ``accelerations`` fields (both or neither)."""
+    present = [key for key in ("velocities", "accelerations") if key in doc]
+    if not present:
+        return None, None
+    if len(present) == 1:
+        raise _file_error(
+            path, f"field {present[0]!r} needs its companion: velocities and accelerations go together"
+        )
+    return (
+        _json_matrix(path, doc["velocities"], width, "velocities"),
+        _json_matrix(path, doc["accelerations"], width, "accelerations"),
+    )
 
 
 def _json_object(path: Path, what: str) -> dict:
@@ -508,7 +636,7 @@ def _json_object(path: Path, what: str) -> dict:
     return doc
 
 
-def _read_json(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+def _read_json(path: Path) -> Contents:
     doc = _json_object(path, "a JSON object")
     if doc.get("format") != JSON_FORMAT_TAG:
         raise _file_error(path, f"field 'format' must be {JSON_FORMAT_TAG!r}, got {doc.get('format')!r}")
@@ -521,15 +649,20 @@ def _read_json(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
     if not isinstance(names, list):
         raise _file_error(path, f"field 'joint_names' must be a list of strings, got {type(names).__name__}")
     times = _json_vector(path, "times", doc["times"])
-    return times, _json_matrix(path, doc["positions"], len(names)), names
+    positions = _json_matrix(path, doc["positions"], len(names))
+    return (times, positions, names, *_json_derivatives(path, doc, len(names)))
 
 
 def _write_npz(traj: Trajectory, fh: BinaryIO) -> None:
+    """Arrays ``times``, ``positions``, ``joint_names``, and ``velocities``/``accelerations`` when carried."""
     names = np.array(traj.joint_names, dtype=np.str_)
-    np.savez(fh, times=traj.times, positions=traj.positions, joint_names=names)
+    extra = {}
+    if traj.has_derivatives:
+        extra = {"velocities": traj.velocities("exact"), "accelerations": traj.accelerations("exact")}
+    np.savez(fh, times=traj.times, positions=traj.positions, joint_names=names, **extra)
 
 
-def _read_npz(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+def _read_npz(path: Path) -> Contents:
     keys = ("times", "positions", "joint_names")
     try:
         data = np.load(path, allow_pickle=False)
@@ -541,8 +674,13 @@ def _read_npz(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
         missing = [key for key in keys if key not in data.files]
         if missing:
             raise _file_error(path, f"missing array(s) {missing}; found {data.files}")
+        optional = [key for key in ("velocities", "accelerations") if key in data.files]
+        if len(optional) == 1:
+            raise _file_error(
+                path, f"array {optional[0]!r} needs its companion: velocities and accelerations go together"
+            )
         try:
-            arrays = {key: data[key] for key in keys}
+            arrays = {key: data[key] for key in (*keys, *optional)}
         except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:
             raise _file_error(path, f"cannot read array: {err}") from None
     names = arrays["joint_names"]
@@ -550,17 +688,25 @@ def _read_npz(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
         raise _file_error(
             path, f"array 'joint_names' must be 1-D unicode strings, got {names.dtype} {names.shape}"
         )
-    return arrays["times"], arrays["positions"], names.tolist()
+    return (
+        arrays["times"],
+        arrays["positions"],
+        names.tolist(),
+        arrays.get("velocities"),
+        arrays.get("accelerations"),
+    )
 
 
 # --- format "joint_trajectory": a ROS 2 trajectory_msgs/JointTrajectory message as JSON ---------------
 # {"header": {"stamp": {"sec", "nanosec"}, "frame_id": ""}, "joint_names": [...], "points": [{"positions",
 # "velocities", "accelerations", "effort": [], "time_from_start": {"sec", "nanosec"}}, ...]}. The stamp is
-# the trajectory's start time and time_from_start counts from it, both as whole nanoseconds (ROS 2
-# builtin_interfaces: int32 sec, uint32 nanosec in [0, 1e9)); velocities and accelerations are the finite
-# differences of Trajectory.velocities() / accelerations(). Reading gives back the positions exactly
-# (JSON floats are written as their shortest repr) and the times to 1 ns; velocities and accelerations
-# are checked for shape but not used. Only ``format="joint_trajectory"`` selects it (.json is ours).
+# zero ("start now", as ROS 2 controllers read it) unless ``save(stamp=...)`` gives one; time_from_start
+# counts from the first sample; both as whole nanoseconds (ROS 2 builtin_interfaces: int32 sec, uint32
+# nanosec in [0, 1e9)). Velocities and accelerations are the timing law's exact ones (a timed trajectory:
+# zero at a rest-to-rest start and end, as controllers that refuse a non-zero final velocity require), or
+# by request finite differences of the samples, or empty. Reading gives back the positions exactly (JSON
+# floats are written as their shortest repr), the times (stamp + time_from_start) to 1 ns and, when
+# every point has them, the velocities and accelerations. Only ``format="joint_trajectory"`` selects it.
 _NS_PER_S = 1_000_000_000
 _INT32_MAX = 2**31 - 1
 
@@ -572,7 +718,7 @@ def _ros_time(nanoseconds: int, field: str) -> dict[str, int]:
     return {"sec": sec, "nanosec": nanosec}
 
 
-def _write_joint_trajectory(traj: Trajectory, fh: BinaryIO) -> None:
+def _write_joint_trajectory(traj: Trajectory, fh: BinaryIO, derivatives: str, stamp: dict[str, int]) -> None:
     stamps = [round(float(t) * 1e9) for t in traj.times]  # absolute whole nanoseconds, then offsets
     start_ns = stamps[0]
     offsets = [stamp - start_ns for stamp in stamps]
@@ -582,7 +728,11 @@ def _write_joint_trajectory(traj: Trajectory, fh: BinaryIO) -> None:
                 f"times[{i - 1}]={traj.times[i - 1]!r} and times[{i}]={traj.times[i]!r} are less than 1 ns apart; "
                 "format 'joint_trajectory' stores times as whole nanoseconds"
             )
-    velocities, accelerations = traj.velocities(), traj.accelerations()
+    if derivatives == "none":
+        velocities = accelerations = np.zeros((traj.n_samples, 0))
+    else:
+        method = "exact" if derivatives == "exact" else "finite_differences"
+        velocities, accelerations = traj.velocities(method), traj.accelerations(method)
     points = [
         {
             "positions": traj.positions[i].tolist(),
@@ -594,7 +744,7 @@ def _write_joint_trajectory(traj: Trajectory, fh: BinaryIO) -> None:
         for i, offset in enumerate(offsets)
     ]
     doc = {
-        "header": {"stamp": _ros_time(start_ns, "start time"), "frame_id": ""},
+        "header": {"stamp": stamp, "frame_id": ""},
         "joint_names": traj.joint_names,
         "points": points,
     }
@@ -616,7 +766,7 @@ def _ros_nanoseconds(path: Path, field: str, value: object) -> int:
     return sec * _NS_PER_S + nanosec
 
 
-def _read_joint_trajectory(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]:
+def _read_joint_trajectory(path: Path) -> Contents:
     doc = _json_object(path, "a JSON object (a JointTrajectory)")
     missing = [key for key in ("joint_names", "points") if key not in doc]
     if missing:
@@ -631,6 +781,7 @@ def _read_joint_trajectory(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]
         raise _file_error(path, f"field 'header' must be an object, got {type(header).__name__}")
     start_ns = _ros_nanoseconds(path, "header.stamp", header["stamp"]) if "stamp" in header else 0
     offsets, positions = [], []
+    derivatives: dict[str, list[list[float]]] = {"velocities": [], "accelerations": []}
     for i, point in enumerate(points):
         if not isinstance(point, dict):
             raise _file_error(path, f"field 'points[{i}]' must be an object, got {type(point).__name__}")
@@ -647,10 +798,14 @@ def _read_joint_trajectory(path: Path) -> tuple[ArrayLike, ArrayLike, list[str]]
                 raise _file_error(
                     path, f"field 'points[{i}].{key}' has {len(values)} values, expected 0 or {len(names)}"
                 )
+            if key in derivatives and values:
+                derivatives[key].append(values)
         offsets.append(_ros_nanoseconds(path, f"points[{i}].time_from_start", point["time_from_start"]))
         positions.append(row)
     times = [(start_ns + offset) / 1e9 for offset in offsets]
-    return times, positions, names
+    if all(len(rows) == len(points) for rows in derivatives.values()):
+        return times, positions, names, derivatives["velocities"], derivatives["accelerations"]
+    return times, positions, names, None, None
 
 
 _WRITERS: dict[str, Writer] = {

@@ -13,9 +13,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+import toppra
 
 import kinesynth as ks
 from kinesynth.errors import InvalidInputError, TrajectoryFileError
+from kinesynth.solvers.timing import JointPath, time_parameterize_detailed
 
 SCHEMA_PATH = Path(__file__).parent / "data" / "joint_trajectory.schema.json"
 
@@ -106,7 +108,8 @@ def timed() -> ks.Trajectory:
     rng = np.random.default_rng(11)
     waypoints = rng.uniform(robot.lower, robot.upper, size=(4, robot.nq))
     out = ks.time_parameterize(robot, waypoints)
-    return ks.Trajectory(out.times + 1.25, out.positions, out.joint_names)  # a start time that is not 0
+    shifted = out.times + 1.25  # a start time that is not 0
+    return ks.Trajectory(shifted, out.positions, out.joint_names, out.velocities(), out.accelerations())
 
 
 def test_joint_trajectory_validates_against_the_schema(timed: ks.Trajectory, tmp_path: Path) -> None:
@@ -116,13 +119,13 @@ def test_joint_trajectory_validates_against_the_schema(timed: ks.Trajectory, tmp
     assert schema_errors(doc) == []
     assert doc["joint_names"] == timed.joint_names
     assert len(doc["points"]) == timed.n_samples
-    assert doc["header"] == {"stamp": {"sec": 1, "nanosec": 250_000_000}, "frame_id": ""}
+    assert doc["header"] == {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}  # "start now"
     first, last = doc["points"][0], doc["points"][-1]
     assert first["time_from_start"] == {"sec": 0, "nanosec": 0}
     total = last["time_from_start"]["sec"] * 10**9 + last["time_from_start"]["nanosec"]
     assert abs(total - round(timed.duration * 1e9)) <= 1
-    np.testing.assert_array_equal([p["velocities"] for p in doc["points"]], timed.velocities())
-    np.testing.assert_array_equal([p["accelerations"] for p in doc["points"]], timed.accelerations())
+    np.testing.assert_array_equal([p["velocities"] for p in doc["points"]], timed.velocities("exact"))
+    np.testing.assert_array_equal([p["accelerations"] for p in doc["points"]], timed.accelerations("exact"))
     assert all(p["effort"] == [] for p in doc["points"])
 
 
@@ -152,23 +155,26 @@ def test_schema_rejects_malformed_messages(timed: ks.Trajectory, tmp_path: Path)
 @pytest.mark.parametrize("fmt", ["joint_trajectory", "JOINT_TRAJECTORY"])
 def test_joint_trajectory_round_trip(timed: ks.Trajectory, tmp_path: Path, fmt: str) -> None:
     path = tmp_path / "motion.ros.json"
-    timed.save(path, format=fmt)
+    timed.save(path, format=fmt, stamp=timed.start_time)
     back = ks.Trajectory.load(path, format="joint_trajectory")
     assert back.joint_names == timed.joint_names
     np.testing.assert_array_equal(back.positions, timed.positions)  # exact float repr
-    assert np.max(np.abs(back.times - timed.times)) <= 1e-9  # to 1 ns
+    assert np.max(np.abs(back.times - timed.times)) <= 1e-9  # to 1 ns, from the stamp
+    np.testing.assert_array_equal(back.velocities("exact"), timed.velocities("exact"))
+    np.testing.assert_array_equal(back.accelerations("exact"), timed.accelerations("exact"))
 
 
 def test_joint_trajectory_negative_start_and_nanosecond_times(tmp_path: Path) -> None:
     times = np.array([-2.000000001, -1.5, 0.0, 0.123456789, 7.0])
     traj = ks.Trajectory(times, np.arange(10.0).reshape(5, 2) / 7, ["a", "b"])
     path = tmp_path / "t.json"
-    traj.save(path, format="joint_trajectory")
+    traj.save(path, format="joint_trajectory", derivatives="finite_differences")
     doc = json.loads(path.read_text(encoding="utf-8"))
-    assert doc["header"]["stamp"] == {"sec": -3, "nanosec": 999_999_999}
+    assert doc["header"]["stamp"] == {"sec": 0, "nanosec": 0}  # no 1969 stamp from a negative start
+    assert doc["points"][1]["time_from_start"] == {"sec": 0, "nanosec": 500_000_001}
     assert schema_errors(doc) == []
     back = ks.Trajectory.load(path, format="joint_trajectory")
-    assert np.max(np.abs(back.times - times)) <= 1e-9
+    assert np.max(np.abs(back.times - (times - times[0]))) <= 1e-9
     np.testing.assert_array_equal(back.positions, traj.positions)
 
 
@@ -176,7 +182,7 @@ def test_joint_trajectory_refuses_times_closer_than_a_nanosecond(tmp_path: Path)
     traj = ks.Trajectory([0.0, 1e-10, 1.0], np.zeros((3, 1)), ["a"])
     path = tmp_path / "t.json"
     with pytest.raises(InvalidInputError, match="1 ns"):
-        traj.save(path, format="joint_trajectory")
+        traj.save(path, format="joint_trajectory", derivatives="none")
     assert list(tmp_path.iterdir()) == []  # no half-written file, no temporary left
 
 
@@ -266,3 +272,64 @@ def test_json_suffix_alone_reads_the_kinesynth_format(timed: ks.Trajectory, tmp_
     timed.save(path, format="joint_trajectory")
     with pytest.raises(TrajectoryFileError, match="format"):
         ks.Trajectory.load(path)  # .json is kinesynth's own JSON; ROS 2 JSON needs format=
+
+
+def test_exported_rest_to_rest_motion_carries_the_timing_laws_derivatives(tmp_path: Path) -> None:
+    # issue 18 item 1: the export wrote np.gradient estimates, non-zero at the end of a rest-to-rest motion
+    robot = ks.load_robot("isac_arm")
+    waypoints = np.random.default_rng(5).uniform(robot.lower, robot.upper, size=(5, robot.nq))
+    result = time_parameterize_detailed(robot, waypoints)
+    timed = result.trajectory
+    path = tmp_path / "motion.json"
+    timed.save(path, format="joint_trajectory")
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    velocities = np.array([p["velocities"] for p in doc["points"]])
+    accelerations = np.array([p["accelerations"] for p in doc["points"]])
+    for array in (velocities, accelerations):
+        assert np.all(array[[0, -1]] == 0.0)
+    # The timing law, rebuilt independently: toppra's own constant-acceleration parametrizer on the same
+    # path, grid and path velocities, slowed down by the reported stretch k (q̇(t) = q̇_toppra(t / k) / k).
+    law = toppra.parametrizer.ParametrizeConstAccel(JointPath(waypoints), result.grid, result.path_speed)
+    k = result.stretch
+    t = (timed.times - timed.start_time) / k
+    np.testing.assert_allclose(timed.positions, law(t), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(velocities[1:-1], law(t[1:-1], 1) / k, rtol=0, atol=1e-9)
+    # away from the grid points' times (where the path acceleration switches), accelerations too
+    sd = result.path_speed
+    switches = np.concatenate([[0.0], np.cumsum(2 * np.diff(result.grid) / (sd[:-1] + sd[1:]))])
+    far = np.min(np.abs(t[1:-1, None] - switches[None, :]), axis=1) > 1e-9
+    np.testing.assert_allclose(accelerations[1:-1][far], law(t[1:-1][far], 2) / k**2, rtol=0, atol=1e-7)
+
+
+def test_an_untimed_trajectory_is_exported_only_by_an_explicit_choice(tmp_path: Path) -> None:
+    traj = ks.Trajectory([0.0, 0.5, 1.0], [[0.0], [0.5], [2.0]], ["a"])
+    with pytest.raises(InvalidInputError, match="derivatives='finite_differences'"):
+        traj.save(tmp_path / "t.json", format="joint_trajectory")
+    assert list(tmp_path.iterdir()) == []
+    traj.save(tmp_path / "fd.json", format="joint_trajectory", derivatives="finite_differences")
+    doc = json.loads((tmp_path / "fd.json").read_text(encoding="utf-8"))
+    np.testing.assert_array_equal(
+        [p["velocities"] for p in doc["points"]], traj.velocities("finite_differences")
+    )
+    traj.save(tmp_path / "none.json", format="joint_trajectory", derivatives="none", stamp=3.5)
+    doc = json.loads((tmp_path / "none.json").read_text(encoding="utf-8"))
+    assert all(p["velocities"] == [] and p["accelerations"] == [] for p in doc["points"])
+    assert doc["header"]["stamp"] == {"sec": 3, "nanosec": 500_000_000}
+    assert schema_errors(doc) == []
+    for key, value in (("derivatives", "gradient"), ("stamp", -1.0), ("stamp", float("nan"))):
+        options = {"derivatives": "none", key: value}
+        with pytest.raises(InvalidInputError, match=key):
+            traj.save(tmp_path / "bad.json", format="joint_trajectory", **options)
+    with pytest.raises(InvalidInputError, match="joint_trajectory"):
+        traj.save(tmp_path / "t.csv", stamp=1.0)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_npz_and_json_keep_the_exact_derivatives(timed: ks.Trajectory, tmp_path: Path, suffix: str) -> None:
+    timed.save(tmp_path / f"m{suffix}")
+    back = ks.Trajectory.load(tmp_path / f"m{suffix}")
+    assert back.has_derivatives
+    np.testing.assert_array_equal(back.velocities("exact"), timed.velocities("exact"))
+    np.testing.assert_array_equal(back.accelerations("exact"), timed.accelerations("exact"))
+    timed.save(tmp_path / "m.csv")  # CSV holds positions only
+    assert not ks.Trajectory.load(tmp_path / "m.csv").has_derivatives

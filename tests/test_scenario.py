@@ -418,7 +418,8 @@ def test_project_step_plumbing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
 
 
 @pytest.mark.skipif(
-    not _has_projection(), reason="kinesynth.solvers.trajectory_projection.project_trajectory is not there yet"
+    not _has_projection(),
+    reason="kinesynth.solvers.trajectory_projection.project_trajectory is not there yet",
 )
 def test_project_step(tmp_path: Path) -> None:
     result = run_once(write(tmp_path, "p.yaml", PROJECT))

@@ -3,7 +3,7 @@
 Limits are checked independently of the implementation, on the output samples only: velocities as
 forward differences (the mean velocity over each period), accelerations as second differences (a
 weighted mean of the acceleration over two periods), jerk as ``np.gradient`` of
-``Trajectory.accelerations()``, torques by Pinocchio's RNEA on central differences. Each is an
+``Trajectory.accelerations("finite_differences")``, torques by Pinocchio's RNEA on central differences. Each is an
 average of the continuous quantity, so it is within a limit whenever the continuous motion is.
 """
 
@@ -409,7 +409,7 @@ def test_keep_timing_fallback_scales_the_demonstration(
 
 # --- jerk --------------------------------------------------------------------------------------------
 def fd_jerk(traj: ks.Trajectory) -> np.ndarray:
-    return np.gradient(traj.accelerations(), traj.times, axis=0)
+    return np.gradient(traj.accelerations("finite_differences"), traj.times, axis=0)
 
 
 @pytest.mark.parametrize("max_jerk", [40.0, [100.0, 100.0, 50.0, 50.0, 200.0, 200.0]])
@@ -471,3 +471,37 @@ def test_warns_with_working_advice_when_refinement_is_cut_short(
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # following the advice removes the warning
         ks.time_parameterize(isac, waypoints, grid_points=advised)
+
+
+def dense_there_and_back(robot: ks.Robot, samples: int) -> ks.Trajectory:
+    """issue 12's reproducer: rest to neutral and back over 10 s, densely sampled (a reversal mid-way)."""
+    tt = np.linspace(0, 10, samples)
+    s = (0.5 - 0.5 * np.cos(tt / 10 * 2 * np.pi))[:, None]
+    positions = (1 - s) * robot.posture("rest") + s * robot.posture("neutral")
+    return ks.Trajectory(tt, positions, robot.joint_names)
+
+
+def test_a_long_densely_sampled_path_is_timed_correctly(isac: ks.Robot) -> None:
+    # issue 12 item 4: grid_points below the waypoint count gave 4,502 s instead of 1.21 s, and a path of
+    # more waypoints than the grid cap was refused with advice that made it worse
+    dense = dense_there_and_back(isac, 10001)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reference = time_parameterize_detailed(isac, dense)
+        coarse = time_parameterize_detailed(isac, dense, grid_points=200)
+        longer = time_parameterize_detailed(isac, dense_there_and_back(isac, 60001))
+    assert coarse.grid_size < 400 and longer.grid_size < 1000  # chosen from geometry, not sample count
+    for result in (coarse, longer):
+        assert result.duration == pytest.approx(reference.duration, rel=0.02)
+        rv, ra = fd_ratios(isac, result.trajectory)
+        assert rv <= 1 + RTOL and ra <= 1 + RTOL
+    # the reversal is a stop: the motion comes to rest half-way
+    middle = np.argmin(np.abs(coarse.path_positions - coarse.path_positions.max()))
+    assert np.max(np.abs(coarse.trajectory.velocities("exact")[middle])) < 0.05
+
+
+@pytest.mark.parametrize("kwargs", [{"velocity_scale": 1e-9}, {"rate_hz": 1e7}])
+def test_sample_caps_are_checked_before_allocating(isac: ks.Robot, kwargs: dict) -> None:
+    # issue 12 item 5: velocity_scale=1e-9 raised MemoryError (1.12 TiB); rate_hz=1e7 spent 20 s
+    with pytest.raises(InvalidInputError, match=r"samples allowed.*rate_hz of at most"):
+        ks.time_parameterize(isac, random_waypoints(isac, 3), **kwargs)

@@ -374,12 +374,41 @@ def test_malformed_csv(tmp_path, content: str, pattern: str) -> None:
         Trajectory.load(path)
 
 
-def test_csv_tolerates_spaces_blank_lines_and_bom(tmp_path) -> None:
+def test_csv_tolerates_spaces_around_numbers_blank_lines_and_bom(tmp_path) -> None:
     path = tmp_path / "hand.csv"
-    path.write_text("\ufefftime, a , b\n0.0, 1.0, 2.0\n\n1.0, 3.0, 4.0\n\n", encoding="utf-8")
+    path.write_text("\ufefftime,a,b\n0.0, 1.0, 2.0\n\n1.0, 3.0 ,4.0\n\n", encoding="utf-8")
     traj = Trajectory.load(path)
     assert traj.joint_names == ["a", "b"]
     np.testing.assert_array_equal(traj.positions, [[1.0, 2.0], [3.0, 4.0]])
+
+
+def test_csv_keeps_joint_names_exactly(tmp_path) -> None:
+    # issue 12 item 11: a joint named " a" came back as "a"
+    traj = Trajectory([0.0, 1.0], [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], [" a", "b ", "c d"])
+    traj.save(tmp_path / "names.csv")
+    back = Trajectory.load(tmp_path / "names.csv")
+    assert back.joint_names == [" a", "b ", "c d"]
+    assert back.allclose(traj, atol=0.0)
+
+
+@pytest.mark.parametrize("cell", ["1_000", "0x10", "1 000", "١٢"])
+def test_csv_refuses_numbers_that_save_never_writes(tmp_path, cell: str) -> None:
+    # issue 12 item 11: "1_000" was read as 1000 (Python's float() accepts digit separators)
+    path = tmp_path / "odd.csv"
+    path.write_text(f"time,a\n0,{cell}\n1,2\n", encoding="utf-8")
+    with pytest.raises(TrajectoryFileError, match=rf"line 2, column 2 \('a'\): '{cell}' is not a number"):
+        Trajectory.load(path)
+
+
+def test_csv_refuses_a_truncated_last_row(tmp_path) -> None:
+    # issue 12 item 11: a file cut inside its last number loaded silently
+    traj = Trajectory([0.0, 0.5, 1.0], [[0.125], [0.25], [0.3759765625]], ["a"])
+    traj.save(tmp_path / "full.csv")
+    data = (tmp_path / "full.csv").read_bytes()
+    (tmp_path / "cut.csv").write_bytes(data[:-4])  # "...,0.37597" : still a number, the right column count
+    with pytest.raises(TrajectoryFileError, match="truncated"):
+        Trajectory.load(tmp_path / "cut.csv")
+    assert Trajectory.load(tmp_path / "full.csv").allclose(traj, atol=0.0)
 
 
 def test_csv_not_utf8(tmp_path) -> None:

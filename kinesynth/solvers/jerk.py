@@ -75,7 +75,7 @@ class SmoothedSamples:
 
 
 def finite_difference_jerk(spacing: float | FloatArray, positions: FloatArray) -> FloatArray:
-    """Jerk (T, n) by three nested ``np.gradient``: the derivative of ``Trajectory.accelerations()``.
+    """Jerk (T, n) by three nested ``np.gradient``: the derivative of ``Trajectory.accelerations("finite_differences")``.
 
     ``spacing``: the sample times (T,), or the period of uniform samples.
     """

@@ -50,6 +50,9 @@ class TimingResult:
     ``max_jerk``). ``stretch``: the uniform slowdown applied after the solve (removal of between-grid
     excess, torque re-verification after smoothing, rounding to whole periods). ``toppra_duration``: the
     duration TOPP-RA computed (None for the fallback). ``fallback_reason``: the error the fallback replaced.
+    ``grid``: the final (refined) TOPP-RA grid; ``path_speed``: TOPP-RA's ṡ at its points, before the
+    stretch (None for the fallback). ``path_positions``: the path parameter s of every output sample
+    (None after jerk smoothing, which leaves the path). ``refinement_rounds``: grid refinement rounds.
     """
 
     trajectory: Trajectory
@@ -66,6 +69,10 @@ class TimingResult:
     stretch: float
     toppra_duration: float | None
     fallback_reason: str | None
+    grid: FloatArray
+    path_speed: FloatArray | None
+    path_positions: FloatArray | None
+    refinement_rounds: int
 
     @property
     def worst_ratio(self) -> float:
@@ -178,8 +185,13 @@ def time_parameterize_detailed(
     sample_times = np.arange(steps + 1) * period
     # The output samples are among the check points: take their positions from there.
     at = np.minimum(np.searchsorted(measured.times, sample_times), measured.times.size - 1)
-    positions = measured.q[at]
+    positions, velocities, accelerations = measured.q[at], measured.qd[at], measured.qdd[at]
+    path_positions: FloatArray | None = measured.s[at]
     positions[0], positions[-1] = problem.path.points[0], problem.path.points[-1]
+    # At rest before the start and after the end: the velocity is zero there, and so is the acceleration
+    # on the outer side of its jump (TOPP-RA's bang-bang start and stop).
+    velocities[[0, -1]] = 0.0
+    accelerations[[0, -1]] = 0.0
     jerk_before = float(np.max(np.abs(finite_difference_jerk(period, positions))))
 
     jerk_after = window = deviation = None
@@ -207,11 +219,12 @@ def time_parameterize_detailed(
                 conflicts=("torque",),
             )
         velocity, acceleration, torque_check = verify(problem, sm, start)
-        positions = smooth.positions
+        positions, velocities, accelerations = smooth.positions, smooth.velocities, smooth.accelerations
+        path_positions = None
         window, deviation = smooth.window, smooth.deviation
         jerk_after = float(np.max(np.abs(finite_difference_jerk(period, positions))))
 
-    trajectory = Trajectory(start + sample_times, positions, problem.names)
+    trajectory = Trajectory(start + sample_times, positions, problem.names, velocities, accelerations)
     stretch = law.factor if isinstance(law, Stretched) else 1.0
     return TimingResult(
         trajectory=trajectory,
@@ -228,6 +241,10 @@ def time_parameterize_detailed(
         stretch=float(stretch),
         toppra_duration=toppra_duration,
         fallback_reason=reason,
+        grid=grid,
+        path_speed=None if refined is None else refined.law.sd,
+        path_positions=path_positions,
+        refinement_rounds=0 if refined is None else refined.rounds,
     )
 
 

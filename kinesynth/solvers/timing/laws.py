@@ -43,6 +43,7 @@ class ConstAccelLaw:
         self.length = float(grid[-1])
         self.jumps = self.crossing_times(knots[1:-1])  # p'' jumps there (waypoints inside an interval)
         self.breakpoints = np.unique(np.concatenate([self.node_times, self.jumps]))
+        self.nodes = self.node_times  # where the path acceleration switches
 
     def _segments(self, t: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
         i = np.clip(np.searchsorted(self.node_times, t, side="right") - 1, 0, self.u.size - 1)
@@ -74,6 +75,7 @@ class BlendLaw:
         self.length = length
         self.duration = duration
         self.breakpoints = self.jumps = self._crossings(knots[1:-1] / length) * duration
+        self.nodes = np.array([0.0, duration])
 
     @staticmethod
     def _crossings(fractions: FloatArray) -> FloatArray:
@@ -113,7 +115,7 @@ class DemoLaw:
         self._inverse = PchipInterpolator(knots, times)
         self.length = float(knots[-1])
         self.duration = float(times[-1])
-        self.breakpoints = self.jumps = np.asarray(times, dtype=np.float64)
+        self.breakpoints = self.jumps = self.nodes = np.asarray(times, dtype=np.float64)
 
     def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         t = np.clip(t, 0.0, self.duration)
@@ -133,6 +135,7 @@ class Stretched:
         self.duration = self.base.duration * self.factor
         self.breakpoints = self.base.breakpoints * self.factor
         self.jumps = self.base.jumps * self.factor
+        self.nodes = self.base.nodes * self.factor
 
     def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         s, sd, sdd = self.base.evaluate(np.asarray(t) / self.factor)

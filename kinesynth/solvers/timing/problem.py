@@ -35,6 +35,37 @@ def warn(message: str) -> None:
     warnings.warn(message, KinesynthWarning, stacklevel=level)
 
 
+#: Waypoints closer than this × the path length (joint-space chord) to the last kept one are merged.
+MERGE_TOLERANCE = 1e-7
+
+
+def merge_close_waypoints(waypoints: FloatArray) -> NDArray[np.bool_]:
+    """Which waypoints the path keeps: the first, the last, and each one whose chord length along the
+    waypoints since the last kept one exceeds MERGE_TOLERANCE × L (L the whole chord length; at least
+    1e-12 × the largest position).
+
+    A densely sampled motion that slows to a stop or reverses has samples nanometres apart; PCHIP through
+    them has p'' of order 1 / spacing on pieces TOPP-RA cannot resolve. Merging them moves the path by at
+    most the tolerance (1e-7 L: 2.5e-7 rad on a 2.5 rad path).
+    """
+    steps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    floor = 1e-12 * max(1.0, float(np.max(np.abs(waypoints))))
+    tolerance = max(MERGE_TOLERANCE * float(steps.sum()), floor)
+    keep = np.concatenate([[True], steps > tolerance])
+    if keep.all():
+        return keep
+    since = 0.0
+    for k, step in enumerate(steps.tolist(), start=1):  # chord length since the last kept waypoint
+        since = step if keep[k - 1] else since + step
+        keep[k] = since > tolerance
+    if not keep[-1] and steps.sum() > floor:
+        kept = np.flatnonzero(keep)
+        if kept.size > 1:
+            keep[kept[-1]] = False  # the end replaces the last kept waypoint near it
+        keep[-1] = True
+    return keep
+
+
 class Dynamics:
     """RNEA torques of every actuated joint, the motion's joints set and the others held."""
 
@@ -205,8 +236,7 @@ def build_problem(
             f"[{float(robot.lower[columns[j]])!r}, {float(robot.upper[columns[j]])!r}]); time_parameterize keeps positions "
             "as given (use project_trajectory first)"
         )
-    scale = max(1.0, float(np.max(np.abs(waypoints))))
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12 * scale])
+    keep = merge_close_waypoints(waypoints)
     source = np.flatnonzero(keep)
     if source.size < 2:
         raise InvalidInputError(

@@ -8,9 +8,9 @@ exceed a limit well inside an interval whose ends are within it (TOPP-RA's discr
 
 Refinement removes that error instead of slowing the whole motion down: after each solve the motion is
 verified at the check points (:func:`~kinesynth.solvers.timing.verification.check_times`); every grid
-interval holding a point over a limit by more than ``REFINE_RTOL`` gets two new grid points, the worst
-point (moved onto a waypoint inside the interval when one is near, where p'' jumps) and the interval's
-midpoint, and TOPP-RA runs again on the refined grid. As the interval shrinks, the excess inside it
+interval holding a point over a limit by more than ``REFINE_RTOL`` gets new grid points, the waypoints
+around the worst point (where p'' jumps) or else the worst point itself, and the interval's midpoint,
+and TOPP-RA runs again on the refined grid. As the interval shrinks, the excess inside it
 shrinks quadratically, so a few rounds suffice; what remains (at most ``REFINE_RTOL`` after convergence)
 is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds or at
 ``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
@@ -64,9 +64,9 @@ def limit_ratios(problem: TimingProblem, m: Measured) -> FloatArray:
 def refinement_points(
     path_knots: FloatArray, grid: FloatArray, s: FloatArray, ratio: FloatArray
 ) -> FloatArray:
-    """New grid points: per grid interval holding a ratio over 1 + REFINE_RTOL, its worst point (on the
-    nearest waypoint inside the interval when that is within a quarter of the interval, and unless it
-    is within MIN_SPLIT of an end) and its midpoint."""
+    """New grid points: per grid interval holding a ratio over 1 + REFINE_RTOL, the waypoints bounding
+    the waypoint interval of its worst point (where p'' jumps; those strictly inside the grid interval),
+    else the worst point itself unless it is within MIN_SPLIT of an end, and the interval's midpoint."""
     over = np.flatnonzero(ratio > 1.0 + REFINE_RTOL)
     if over.size == 0:
         return np.empty(0)
@@ -75,16 +75,16 @@ def refinement_points(
     first = np.concatenate([[True], np.diff(interval[order]) != 0])
     worst, cells = s[over][order][first], interval[order][first]
     lo, hi = grid[cells], grid[cells + 1]
-    k = np.clip(np.searchsorted(path_knots, worst), 1, path_knots.size - 1)
-    knot = np.where(worst - path_knots[k - 1] <= path_knots[k] - worst, path_knots[k - 1], path_knots[k])
-    snap = (knot > lo) & (knot < hi) & (np.abs(knot - worst) <= 0.25 * (hi - lo))
-    points = np.where(snap, knot, worst)
-    # A point near an end of its interval would leave a sliver, on which TOPP-RA's path accelerations
-    # (differences of ṡ² over 2Δs) are dominated by the solver's tolerance: keep MIN_SPLIT of it clear.
+    k = np.clip(np.searchsorted(path_knots, worst, side="right") - 1, 0, path_knots.size - 2)
+    below, above = path_knots[k], path_knots[k + 1]
+    knots = np.concatenate([below[(below > lo) & (below < hi)], above[(above > lo) & (above < hi)]])
+    # A point near an end of its interval that is no waypoint would leave a sliver on which TOPP-RA's
+    # path accelerations (differences of ṡ² over 2Δs) are dominated by the solver's tolerance.
+    inside = (below <= lo) & (above >= hi)  # the worst point's waypoint interval spans the grid interval
     width, mid = hi - lo, 0.5 * (lo + hi)
-    clear = np.minimum(points - lo, hi - points) >= MIN_SPLIT * width
-    apart = ~clear | (np.abs(points - mid) >= MIN_SPLIT * width)
-    return np.concatenate([points[clear], mid[apart]])
+    clear = inside & (np.minimum(worst - lo, hi - worst) >= MIN_SPLIT * width)
+    apart = ~clear | (np.abs(worst - mid) >= MIN_SPLIT * width)
+    return np.concatenate([knots, worst[clear], mid[apart]])
 
 
 def refine(problem: TimingProblem, grid: FloatArray) -> Refined:

@@ -78,15 +78,14 @@ def check_sample_count(duration: float, period: float, joints: int) -> int:
 def check_times(law: Any, period: float, joints: int) -> FloatArray:
     """Where the limits are verified: the output sample times, every breakpoint of the time law (the
     TOPP-RA grid points, where the path acceleration switches), the quarter points between consecutive
-    breakpoints (where TOPP-RA does not constrain the motion) and both sides of every time where p'' or
+    grid points (where TOPP-RA does not constrain the motion) and both sides of every time where p'' or
     s̈ jumps inside an interval (waypoints between grid points; the demonstration's samples)."""
     duration = float(law.duration)
     samples = np.arange(check_sample_count(duration, period, joints)) * period
     eps = 1e-9 * max(1.0, duration)
-    breakpoints = np.unique(np.concatenate([[0.0, duration], law.breakpoints]))
-    steps = np.diff(breakpoints)
-    inner = [breakpoints[:-1] + f * steps for f in (0.25, 0.5, 0.75)]
-    points = np.concatenate([samples, breakpoints, *inner, law.jumps - eps])
+    nodes = np.unique(np.concatenate([[0.0, duration], law.nodes]))
+    inner = [nodes[:-1] + f * np.diff(nodes) for f in (0.25, 0.5, 0.75)]
+    points = np.concatenate([samples, nodes, law.breakpoints, *inner, law.jumps - eps])
     return np.unique(np.clip(points, 0.0, duration))
 
 
