@@ -28,8 +28,10 @@ from rich.text import Text
 import kinesynth
 from kinesynth.errors import KinesynthError
 from kinesynth.robots import Robot, list_robots, load_robot
+from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL
 
 PROG = "kinesynth"
+
 ERROR_EXIT = 2
 #: Console width when the output is not a terminal (a file, a pipe, a test): wide enough that tables
 #: keep one line per row.
@@ -254,14 +256,45 @@ def add_run_command(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
     )
+    add_executor_options(run)
     run.add_argument("--quiet", "-q", action="store_true", help="do not print the steps' warnings")
     run.set_defaults(handler=scenario_errors(run_scenarios))
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--executor local|ray`` and ``--address`` (a Ray cluster)."""
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help=(
+            "where the runs go: 'local' (this process, or --jobs processes; the default) or 'ray' (one Ray "
+            f"task per scenario and sweep point; needs {RAY_INSTALL})"
+        ),
+    )
+    parser.add_argument(
+        "--address",
+        metavar="ADDRESS",
+        help=(
+            "with --executor ray: the Ray cluster, 'auto' (the one 'ray start --head' started here) or "
+            "'ray://HOST:PORT'; default: a local Ray instance with this machine's cores (or --jobs CPUs)"
+        ),
+    )
 
 
 def run_scenarios(args: argparse.Namespace, console: Console) -> int:
     from kinesynth.scenario.batch import run_command
 
-    return run_command(args.scenario, args.out, args.jobs, console, error_console(), quiet=args.quiet)
+    return run_command(
+        args.scenario,
+        args.out,
+        args.jobs,
+        console,
+        error_console(),
+        quiet=args.quiet,
+        executor=args.executor,
+        address=args.address,
+    )
 
 
 def add_check_command(subparsers: argparse._SubParsersAction) -> None:
@@ -282,13 +315,22 @@ def add_check_command(subparsers: argparse._SubParsersAction) -> None:
     check.add_argument(
         "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
     )
+    add_executor_options(check)
     check.set_defaults(handler=scenario_errors(check_scenarios))
 
 
 def check_scenarios(args: argparse.Namespace, console: Console) -> int:
     from kinesynth.scenario.batch import check_command
 
-    return check_command(args.scenario, args.update, args.jobs, console, error_console())
+    return check_command(
+        args.scenario,
+        args.update,
+        args.jobs,
+        console,
+        error_console(),
+        executor=args.executor,
+        address=args.address,
+    )
 
 
 #: Subcommand builders, in the order ``kinesynth --help`` lists them.

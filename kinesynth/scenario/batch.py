@@ -1,29 +1,29 @@
 """Many runs at once: the ``run`` and ``check`` commands over scenario files, folders and sweeps.
 
-Every scenario (and every point of a scenario's sweep) is one job. Jobs run in this process
-(``jobs=1``) or in a pool of ``jobs`` processes (``concurrent.futures.ProcessPoolExecutor`` with the
-spawn start method); one rich progress bar, on stderr, counts the steps done. Every scenario file is
-validated before any job starts, so a malformed file stops everything before anything is written.
-A run writes each scenario's results into a temporary folder beside its destination and moves it into
-place only when all of that scenario's jobs succeeded.
+Every scenario (and every point of a scenario's sweep) is one job (:mod:`kinesynth.scenario.jobs`),
+run by an executor (:mod:`kinesynth.scenario.executors`): in this process, in a local process pool or
+as Ray tasks. Every scenario file is validated before any job starts, so a malformed file stops
+everything before anything is written. Jobs send their files back as data and this process writes
+them, into a temporary folder beside each scenario's destination, moved into place at the end
+(:mod:`kinesynth.scenario.layout`): every executor writes the same folder. A scenario without a sweep is
+moved into place when its job succeeded; a sweep when any of its points did, with the failing points
+listed in its summary ``metrics.json``. An interrupted run leaves no results folder half written.
+:func:`run_many` is the same from Python.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import traceback
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
 
-from kinesynth.errors import KinesynthError
+from kinesynth.io import atomic_write
+from kinesynth.scenario.executors import Executor, make_executor
+from kinesynth.scenario.jobs import Job, JobOutcome, make_jobs
 from kinesynth.scenario.layout import (
     METRICS_FILE,
     SCENARIO_SUFFIXES,
@@ -33,12 +33,12 @@ from kinesynth.scenario.layout import (
     point_folder,
     temporary_folder,
 )
+from kinesynth.scenario.metrics import json_bytes
+from kinesynth.scenario.progress import JobProgress
 from kinesynth.scenario.regression import STATUS_UPDATED, Comparison, compare, update_goldens
-from kinesynth.scenario.runner import RunResult, run_variant
 from kinesynth.scenario.schema import ScenarioError, ScenarioFile, load_scenario
-from kinesynth.trajectory import Trajectory
 
-__all__ = ["JobOutcome", "check_command", "find_scenarios", "load_all", "run_command"]
+__all__ = ["JobOutcome", "check_command", "find_scenarios", "load_all", "run_command", "run_many"]
 
 #: warnings longer than this are shortened on the console (metrics.json has them in full)
 WARNING_WIDTH = 300
@@ -87,121 +87,82 @@ def load_all(paths: Sequence[Path]) -> list[ScenarioFile]:
 # ----------------------------------------------------------------------------------------------------
 # Jobs
 # ----------------------------------------------------------------------------------------------------
-@dataclass
-class JobOutcome:
-    """What a job sends back (picklable)."""
+class _Results:
+    """The temporary results folders of a run and the files the finished jobs sent back."""
 
-    scenario: str
-    variant: str
-    label: str
-    steps: int
-    trajectories: dict[str, Trajectory] = field(default_factory=dict)
-    golden: list[str] = field(default_factory=list)
-    summary: dict[str, Any] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-    files: list[str] = field(default_factory=list)
-    seconds: float = 0.0
-    error: str | None = None
+    def __init__(self, scenarios: Sequence[ScenarioFile], destinations: dict[str, Path]) -> None:
+        self.scenarios = list(scenarios)
+        self.destinations = destinations
+        self.temporaries: dict[str, Path] = {}
+        for scenario in self.scenarios:
+            self.temporaries[scenario.name] = temporary_folder(destinations[scenario.name])
 
+    def write(self, outcome: JobOutcome) -> None:
+        """Write a finished job's files into its scenario's temporary folder, then drop them."""
+        if outcome.error:
+            return
+        folder = point_folder(self.temporaries[outcome.scenario], outcome.variant)
+        for relative, data in outcome.outputs.items():
+            path = folder / relative
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, lambda fh, data=data: fh.write(data))
+        outcome.outputs = {}
 
-def _outcome(scenario: ScenarioFile, index: int, result: RunResult | None, error: str | None) -> JobOutcome:
-    variant, model = scenario.variants[index]
-    outcome = JobOutcome(scenario.name, variant.id, variant.label, len(model.steps), error=error)
-    if result is not None:
-        outcome.trajectories = result.trajectories
-        outcome.golden = result.golden
-        outcome.summary = {
-            name: result.metrics.get("trajectories", {}).get(name, {}) for name in result.trajectories
-        }
-        outcome.warnings = result.warnings
-        outcome.files = result.files
-        outcome.seconds = result.seconds
-    return outcome
+    def discard(self) -> None:
+        for tmp in self.temporaries.values():
+            discard(tmp)
 
-
-def _run_job(
-    scenario: ScenarioFile, index: int, out: Path | None, progress: Callable[[str], None] | None = None
-) -> JobOutcome:
-    variant, model = scenario.variants[index]
-    try:
-        result = run_variant(scenario, variant, model, out, progress)
-    except KinesynthError as err:
-        return _outcome(scenario, index, None, " ".join(str(err).split("\n")))
-    return _outcome(scenario, index, result, None)
-
-
-def _pool_job(path: str, index: int, out: str | None) -> JobOutcome:
-    """A job in a worker process: load the scenario again there and run one variant."""
-    try:
-        scenario = load_scenario(Path(path))
-    except ScenarioError as err:
-        return JobOutcome(Path(path).stem, "", "", 0, error="; ".join(err.problems))
-    try:
-        return _run_job(scenario, index, None if out is None else Path(out))
-    except Exception as err:
-        return JobOutcome(
-            scenario.name, "", "", 0, error=f"internal error: {err!r}\n{traceback.format_exc()}"
-        )
-
-
-def _progress(console: Console) -> Progress:
-    return Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    )
+    def commit(self, outcomes: Sequence[JobOutcome]) -> dict[str, Path | None]:
+        """Move every scenario with results into place; the previous folders moved aside, by scenario."""
+        moved: dict[str, Path | None] = {}
+        for scenario in self.scenarios:
+            tmp = self.temporaries[scenario.name]
+            mine = [o for o in outcomes if o.scenario == scenario.name]
+            good = [o for o in mine if not o.error]
+            if not good or (not scenario.has_sweep and len(good) < len(mine)):
+                discard(tmp)
+                continue
+            if scenario.has_sweep:
+                _write_sweep_summary(tmp, mine)
+            moved[scenario.name] = commit(tmp, self.destinations[scenario.name])
+        return moved
 
 
 def execute(
-    jobs: list[tuple[ScenarioFile, int, Path | None]], workers: int, console: Console, extra_per_job: int = 0
+    jobs: Sequence[Job],
+    executor: Executor,
+    console: Console | None,
+    extra_per_job: int = 0,
+    results: _Results | None = None,
 ) -> list[JobOutcome]:
-    """Run ``jobs`` (scenario, variant index, output folder); outcomes in the order of ``jobs``."""
-    sizes = [len(s.variants[i][1].steps) + extra_per_job for s, i, _ in jobs]
+    """Run ``jobs``; outcomes in the order of ``jobs``. With ``console``, progress on it; with
+    ``results``, each finished job's files are written there as it finishes."""
     outcomes: list[JobOutcome | None] = [None] * len(jobs)
-    with _progress(console) as progress:
-        task = progress.add_task("starting", total=sum(sizes))
-        if workers <= 1 or len(jobs) == 1:
-            for k, (scenario, index, out) in enumerate(jobs):
-                counted = [0]
 
-                def tick(label: str, counted: list[int] = counted) -> None:
-                    if counted[0]:
-                        progress.advance(task)
-                    counted[0] += 1
-                    progress.update(task, description=label)
+    def finished(k: int, outcome: JobOutcome) -> None:
+        outcomes[k] = outcome
+        if results is not None:
+            results.write(outcome)
+        if progress is not None:
+            progress.done(k, outcome)
 
-                outcomes[k] = _run_job(scenario, index, out, tick)
-                progress.advance(task, max(sizes[k] - counted[0] + 1, 0) if counted[0] else sizes[k])
-        else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
-                futures = {
-                    pool.submit(_pool_job, str(s.path), i, None if out is None else str(out)): k
-                    for k, (s, i, out) in enumerate(jobs)
-                }
-                progress.update(task, description=f"{len(jobs)} runs on {min(workers, len(jobs))} processes")
-                for future in as_completed(futures):
-                    k = futures[future]
-                    outcomes[k] = future.result()
-                    progress.advance(task, sizes[k])
-                    progress.update(
-                        task, description=f"done: {outcomes[k].scenario} {outcomes[k].label}".strip()
-                    )
+    if console is None:
+        progress = None
+        executor.run(jobs, finished)
+    else:
+        with JobProgress(console, jobs, extra_per_job, executor.description) as progress:
+            executor.run(jobs, finished, progress.step)
     return [o for o in outcomes if o is not None]
 
 
-def _jobs_of(scenarios: list[ScenarioFile]) -> list[tuple[ScenarioFile, int]]:
-    return [(s, i) for s in scenarios for i in range(len(s.variants))]
+def _all_jobs(scenarios: Sequence[ScenarioFile], write: bool) -> list[Job]:
+    return [job for scenario in scenarios for job in make_jobs(scenario, write)]
 
 
 def _warn(console: Console, outcomes: list[JobOutcome]) -> None:
     for outcome in outcomes:
         for line in outcome.warnings:
-            where = f"{outcome.scenario}{' [' + outcome.label + ']' if outcome.label else ''}"
-            text = f"kinesynth: warning: {where}: {line}"
+            text = f"kinesynth: warning: {outcome.where}: {line}"
             if len(text) > WARNING_WIDTH:
                 text = text[: WARNING_WIDTH - 30] + " ... (in full in metrics.json)"
             console.print(Text(text))
@@ -219,42 +180,71 @@ def _errors(console: Console, outcomes: list[JobOutcome]) -> bool:
 # ----------------------------------------------------------------------------------------------------
 # run
 # ----------------------------------------------------------------------------------------------------
+def run_scenarios(
+    scenarios: Sequence[ScenarioFile],
+    executor: Executor,
+    destinations: dict[str, Path] | None,
+    console: Console | None = None,
+) -> tuple[list[JobOutcome], dict[str, Path | None]]:
+    """Run every point of ``scenarios``; with ``destinations`` (scenario name -> results folder),
+    write their results folders. Returns the outcomes and the previous folders moved aside."""
+    jobs = _all_jobs(scenarios, write=destinations is not None)
+    if destinations is None:
+        return execute(jobs, executor, console), {}
+    results = _Results(scenarios, destinations)
+    try:
+        outcomes = execute(jobs, executor, console, extra_per_job=1, results=results)
+        return outcomes, results.commit(outcomes)
+    except BaseException:
+        results.discard()
+        raise
+
+
+def run_many(
+    scenarios: Sequence[str | os.PathLike[str] | ScenarioFile],
+    executor: str = "local",
+    address: str | None = None,
+    jobs: int = 1,
+    out: str | os.PathLike[str] | None = None,
+) -> list[JobOutcome]:
+    """Run every scenario (every point of a sweep) with ``executor`` (``local`` or ``ray``).
+
+    ``scenarios``: scenario files (paths) or loaded scenarios. ``address``: the Ray cluster
+    (``auto``, ``ray://host:port``; None: a local Ray instance). ``jobs``: local processes (with
+    ``ray`` and no address, the CPUs of the local instance). ``out``: also write one results folder
+    per scenario into this folder, as ``kinesynth run`` does. Returns one outcome per job, in order:
+    its trajectories, per-trajectory figures, metrics, warnings and ``error`` (None when it succeeded).
+    Prints nothing.
+    """
+    runner = make_executor(executor, jobs, address)
+    loaded = [s if isinstance(s, ScenarioFile) else load_scenario(s) for s in scenarios]
+    names = [s.name for s in loaded]
+    if len(set(names)) != len(names):
+        raise ScenarioError([f"two scenarios have the same name: {', '.join(names)}"])
+    destinations = None if out is None else {s.name: Path(out) / s.name for s in loaded}
+    return run_scenarios(loaded, runner, destinations)[0]
+
+
 def run_command(
-    target: Path, out: Path | None, workers: int, console: Console, errors: Console, quiet: bool = False
+    target: Path,
+    out: Path | None,
+    workers: int,
+    console: Console,
+    errors: Console,
+    quiet: bool = False,
+    executor: str = "local",
+    address: str | None = None,
 ) -> int:
     """``kinesynth run``: exit code 0, or 2 when a scenario is malformed or a step fails."""
-    paths = find_scenarios(target)
-    scenarios = load_all(paths)
+    runner = make_executor(executor, workers, address)
+    scenarios = load_all(find_scenarios(target))
     batch = target.is_dir()
     root = out if out is not None else Path("results")
     destinations = {s.name: (root / s.name if batch or out is None else root) for s in scenarios}
-    temporaries: dict[str, Path] = {}
-    try:
-        for scenario in scenarios:
-            temporaries[scenario.name] = temporary_folder(destinations[scenario.name])
-        jobs = []
-        for scenario, index in _jobs_of(scenarios):
-            tmp = temporaries[scenario.name]
-            variant = scenario.variants[index][0]
-            jobs.append((scenario, index, point_folder(tmp, variant.id)))
-        outcomes = execute(jobs, workers, errors, extra_per_job=1)
-    except BaseException:
-        for tmp in temporaries.values():
-            discard(tmp)
-        raise
-    failed = {o.scenario for o in outcomes if o.error}
-    moved: dict[str, Path | None] = {}
-    for scenario in scenarios:
-        tmp = temporaries[scenario.name]
-        if scenario.name in failed:
-            discard(tmp)
-            continue
-        if scenario.has_sweep:
-            _write_sweep_summary(tmp, [o for o in outcomes if o.scenario == scenario.name])
-        moved[scenario.name] = commit(tmp, destinations[scenario.name])
+    outcomes, moved = run_scenarios(scenarios, runner, destinations, errors)
     if not quiet:
         _warn(errors, outcomes)
-    _errors(errors, outcomes)
+    failed = _errors(errors, outcomes)
     if len(outcomes) == 1 and not batch:
         if not outcomes[0].error:
             _print_single(
@@ -266,22 +256,18 @@ def run_command(
 
 
 def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
-    import json
-
-    from kinesynth.io import atomic_write
-
-    rows = [
-        {
+    rows = []
+    for o in outcomes:
+        row = {
             "sweep_point": o.label,
-            "folder": o.variant,
+            "folder": None if o.error else o.variant,
             "seconds": round(o.seconds, 3),
             "trajectories": o.summary,
         }
-        for o in outcomes
-    ]
-    data = (
-        json.dumps({"scenario": outcomes[0].scenario, "runs": rows}, indent=2, default=str) + "\n"
-    ).encode()
+        if o.error:
+            row["error"] = o.error
+        rows.append(row)
+    data = json_bytes({"scenario": outcomes[0].scenario, "runs": rows})
     atomic_write(folder / METRICS_FILE, lambda fh: fh.write(data))
 
 
@@ -355,11 +341,19 @@ def _print_batch(
 # ----------------------------------------------------------------------------------------------------
 # check
 # ----------------------------------------------------------------------------------------------------
-def check_command(target: Path, update: bool, workers: int, console: Console, errors: Console) -> int:
+def check_command(
+    target: Path,
+    update: bool,
+    workers: int,
+    console: Console,
+    errors: Console,
+    executor: str = "local",
+    address: str | None = None,
+) -> int:
     """``kinesynth check``: exit code 0, 1 on a regression, 2 when a scenario is malformed or fails."""
+    runner = make_executor(executor, workers, address)
     scenarios = load_all(find_scenarios(target))
-    jobs = [(s, i, None) for s, i in _jobs_of(scenarios)]
-    outcomes = execute(jobs, workers, errors)
+    outcomes = execute(_all_jobs(scenarios, write=False), runner, errors)
     failed = _errors(errors, outcomes)
     rows: list[Comparison] = []
     for scenario in scenarios:

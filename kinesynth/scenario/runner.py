@@ -144,8 +144,8 @@ class _Runner:
             state.trajectory_metrics.setdefault(name, {}).update(report)
         for name in state.order:
             state.write(trajectory_file(name), state.trajectories[name].save)
-        text = self.scenario.path.read_bytes()
-        state.write(SCENARIO_COPY, lambda path: atomic_write(path, lambda fh: fh.write(text)))
+        raw = self.scenario.raw
+        state.write(SCENARIO_COPY, lambda path: atomic_write(path, lambda fh: fh.write(raw)))
         metrics = self.metrics(golden, seconds)
         data = json_bytes(metrics)
         state.write(METRICS_FILE, lambda path: atomic_write(path, lambda fh: fh.write(data)))

@@ -65,7 +65,14 @@ from kinesynth.scenario.spec import (
 )
 from kinesynth.scenario.steps import STEP_KINDS, STEPS
 from kinesynth.scenario.sweep import Variant, substitute, sweep_points
-from kinesynth.scenario.yamlfile import MAX_ERRORS, ScenarioError, Source, format_errors, read_yaml
+from kinesynth.scenario.yamlfile import (
+    MAX_ERRORS,
+    ScenarioError,
+    Source,
+    format_errors,
+    read_bytes,
+    read_yaml,
+)
 
 __all__ = [
     "ANGLE_UNITS",
@@ -161,13 +168,23 @@ class Scenario(Spec):
 # ----------------------------------------------------------------------------------------------------
 @dataclass
 class ScenarioFile:
-    """A loaded scenario: its path, name (the file's stem), YAML tree and one model per sweep variant."""
+    """A loaded scenario: its path, name (the file's stem), YAML tree and one model per sweep variant.
+
+    ``raw``: the file's contents as read; ``base``: the folder its relative input paths start from
+    (the file's folder, unless the file was loaded from its contents elsewhere).
+    """
 
     path: Path
     name: str
     root: yaml.Node
     data: dict
     variants: list[tuple[Variant, Scenario]]
+    raw: bytes = b""
+    base: Path | None = None
+
+    @property
+    def input_folder(self) -> Path:
+        return self.path.parent if self.base is None else self.base
 
     @property
     def folder(self) -> Path:
@@ -210,7 +227,7 @@ def cross_check(source: Source, model: Scenario) -> list[str]:
     return context.problems
 
 
-def _variant_model(source: Source, data: dict, variant: Variant, points: int) -> Scenario:
+def _variant_model(source: Source, data: dict, variant: Variant, points: int, base: Path) -> Scenario:
     unknown: list[tuple[tuple, str]] = []
     resolved = substitute(data, variant.values, (), unknown) if variant.values or "${" in str(data) else data
     if variant.values:
@@ -224,7 +241,7 @@ def _variant_model(source: Source, data: dict, variant: Variant, points: int) ->
             ]
         )
     try:
-        return Scenario.model_validate(resolved, context={"base": source.path.parent})
+        return Scenario.model_validate(resolved, context={"base": base})
     except ValidationError as err:
         where = f"(sweep point {variant.label}) " if variant.values and points > 1 else ""
         lines = format_errors(source, err.errors(include_url=False), STEP_KINDS, where)
@@ -235,21 +252,26 @@ def _variant_model(source: Source, data: dict, variant: Variant, points: int) ->
 
 
 def load_scenario(
-    path: str | os.PathLike[str], check_robot: bool = True, text: str | None = None
+    path: str | os.PathLike[str],
+    check_robot: bool = True,
+    raw: bytes | None = None,
+    base: str | os.PathLike[str] | None = None,
 ) -> ScenarioFile:
     """Read, validate and cross-check a scenario file; raise ScenarioError listing its problems.
 
     ``check_robot``: also load the robot and check joint and posture names, references between steps,
     adverb counts and output files (the checks the steps' run functions rely on).
-    ``text``: the file's contents, when they were read already (``path`` then names the file and the
-    folder its relative paths start from).
+    ``raw``: the file's contents, when they come from elsewhere (``path`` then names the file in
+    messages); ``base``: the folder the file's relative input paths start from (default: its folder).
     """
     file = Path(path)
-    data, root = read_yaml(file, text)
+    raw = read_bytes(file) if raw is None else raw
+    folder = file.parent if base is None else Path(base)
+    data, root = read_yaml(file, raw)
     source = Source(file, root)
     variants = sweep_points(source, data.get("sweep"))
-    models = [(variant, _variant_model(source, data, variant, len(variants))) for variant in variants]
-    scenario = ScenarioFile(file, file.stem, root, data, models)
+    models = [(v, _variant_model(source, data, v, len(variants), folder)) for v in variants]
+    scenario = ScenarioFile(file, file.stem, root, data, models, raw, None if base is None else folder)
     if check_robot:
         for variant, model in models:
             problems = cross_check(source, model)

@@ -29,6 +29,7 @@ __all__ = [
     "format_errors",
     "line_of",
     "node_at",
+    "read_bytes",
     "read_yaml",
     "shown",
 ]
@@ -139,30 +140,33 @@ def _duplicates(node: yaml.Node, path: tuple) -> Iterable[tuple[yaml.Node, tuple
             yield from _duplicates(item, (*path, i))
 
 
-def _read_text(path: Path) -> str:
-    shown_path = str(path)
+def read_bytes(path: Path) -> bytes:
+    """The contents of a scenario file; ScenarioError when it cannot be read."""
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_bytes()
     except FileNotFoundError:
-        raise ScenarioError([f"{shown_path}: no such scenario file"]) from None
+        raise ScenarioError([f"{path}: no such scenario file"]) from None
     except IsADirectoryError:
-        raise ScenarioError([f"{shown_path}: is a folder, not a scenario file"]) from None
+        raise ScenarioError([f"{path}: is a folder, not a scenario file"]) from None
+    except OSError as err:
+        raise ScenarioError([f"{path}: cannot read: {err.strerror or err}"]) from None
+
+
+def read_yaml(path: Path, raw: bytes | None = None) -> tuple[Any, yaml.Node]:
+    """The data and the node tree (with line marks) of one YAML document; ScenarioError on bad input.
+
+    ``raw``: the file's contents, when they were read already (``path`` then only names the file).
+    """
+    shown_path = str(path)
+    raw = read_bytes(path) if raw is None else raw
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        line = err.object[: err.start].count(b"\n") + 1
+        line = raw[: err.start].count(b"\n") + 1
         raise ScenarioError(
             [f"{shown_path}:{line}: not UTF-8 text ({err.reason} at byte {err.start})"]
         ) from None
-    except OSError as err:
-        raise ScenarioError([f"{shown_path}: cannot read: {err.strerror or err}"]) from None
-
-
-def read_yaml(path: Path, text: str | None = None) -> tuple[Any, yaml.Node]:
-    """The data and the node tree (with line marks) of one YAML document; ScenarioError on bad input.
-
-    ``text``: the file's contents, when they were read already (``path`` then only names it).
-    """
-    shown_path = str(path)
-    loader = _Loader(_read_text(path) if text is None else text)
+    loader = _Loader(text)
     try:
         node = loader.get_single_node()
         if node is None:

@@ -1,0 +1,176 @@
+"""Where jobs run: in this process, in a local process pool, or as Ray tasks on a cluster.
+
+Every executor takes the same self-contained :class:`~kinesynth.scenario.jobs.Job` list and calls
+``done(k, outcome)`` as each job finishes, in the order they finish; a job's failure is its outcome's
+``error`` and never stops the others. An interrupted run (Ctrl-C) cancels the jobs not finished and
+raises ``KeyboardInterrupt`` to the caller, which has written nothing outside its temporary folders.
+
+- ``local`` (:class:`LocalExecutor`): ``jobs=1`` runs them one after the other in this process (with
+  per-step progress); more runs them in a pool of processes (``concurrent.futures`` with the spawn
+  start method).
+- ``ray`` (:class:`RayExecutor`): each job is one Ray task (``num_cpus=1``, not retried), on the cluster
+  at ``address`` (``auto``: the one ``ray start --head`` started on this machine; ``ray://host:port``:
+  a remote cluster through Ray Client) or, without an address, on a local Ray instance started with
+  this machine's cores and shut down at the end. When Ray is already initialised in this process, its
+  instance is used as it is. The workers need kinesynth installed (the same version); the jobs carry
+  their scenario's contents and input files, so no path of this machine is needed there.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+from kinesynth.errors import InvalidInputError, KinesynthError
+
+if TYPE_CHECKING:  # the jobs pull in every solver: imported where a job runs (``--help`` stays light)
+    from kinesynth.scenario.jobs import Job, JobOutcome
+
+__all__ = [
+    "EXECUTORS",
+    "RAY_INSTALL",
+    "ExecutorName",
+    "LocalExecutor",
+    "RayExecutor",
+    "make_executor",
+]
+
+ExecutorName = Literal["local", "ray"]
+EXECUTORS: tuple[ExecutorName, ...] = ("local", "ray")
+RAY_INSTALL = "pip install 'kinesynth[ray]'"
+
+#: ``done(k, outcome)``: job ``k`` of the list has finished
+Done = Callable[[int, "JobOutcome"], None]
+#: ``step(k, label)``: job ``k`` starts a step (only executors that run jobs in this process call it)
+Step = Callable[[int, str], None]
+
+
+class Executor(Protocol):
+    #: what the progress display says the jobs run on
+    description: str
+
+    def run(self, jobs: Sequence[Job], done: Done, step: Step | None = None) -> None: ...
+
+
+def _one_line(text: object) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+class LocalExecutor:
+    """Jobs in this process (``workers=1``) or in a pool of ``workers`` processes."""
+
+    def __init__(self, workers: int = 1) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise InvalidInputError(f"jobs must be a whole number >= 1, got {workers!r}")
+        self.workers = workers
+
+    @property
+    def description(self) -> str:
+        return "this process" if self.workers == 1 else f"{self.workers} processes"
+
+    def run(self, jobs: Sequence[Job], done: Done, step: Step | None = None) -> None:
+        from kinesynth.scenario.jobs import located_failure, run_job
+
+        if self.workers == 1 or len(jobs) == 1:
+            for k, job in enumerate(jobs):
+                progress = None if step is None else (lambda label, k=k: step(k, label))
+                done(k, run_job(job, progress))
+            return
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=context) as pool:
+            futures: dict[Future[JobOutcome], int] = {
+                pool.submit(run_job, job): k for k, job in enumerate(jobs)
+            }
+            try:
+                for future in as_completed(futures):
+                    k = futures[future]
+                    try:
+                        outcome = future.result()
+                    except Exception as err:  # the worker process died
+                        outcome = located_failure(jobs[k], f"the worker process failed: {_one_line(err)}")
+                    done(k, outcome)
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+
+
+def import_ray() -> ModuleType:
+    """The ``ray`` module; a KinesynthError saying how to install it when it is not there."""
+    try:
+        return importlib.import_module("ray")
+    except ImportError:
+        raise KinesynthError(
+            f"--executor ray needs Ray, which is not installed; install it with {RAY_INSTALL}"
+        ) from None
+
+
+class RayExecutor:
+    """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance."""
+
+    def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
+        self.ray = import_ray()
+        self.address = address
+        self.cpus = cpus
+        self.description = f"Ray at {address}" if address else "a local Ray instance"
+
+    def _connect(self) -> bool:
+        """Start or join Ray unless this process already did; whether we did (and must shut it down)."""
+        ray = self.ray
+        if ray.is_initialized():
+            return False
+        options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
+        if self.address is None:
+            options.update(num_cpus=self.cpus or os.cpu_count() or 1, include_dashboard=False)
+        try:
+            ray.init(address=self.address, **options)
+        except (ConnectionError, RuntimeError, ValueError) as err:
+            where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
+            raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}") from None
+        return True
+
+    def run(self, jobs: Sequence[Job], done: Done, step: Step | None = None) -> None:
+        from kinesynth.scenario.jobs import located_failure, run_job
+
+        ray = self.ray
+        started = self._connect()
+        pending: list[Any] = []
+        try:
+            task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+            refs = {task.remote(job): k for k, job in enumerate(jobs)}
+            pending = list(refs)
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for ref in ready:
+                    k = refs[ref]
+                    try:
+                        outcome = ray.get(ref)
+                    except ray.exceptions.RayError as err:
+                        outcome = located_failure(jobs[k], f"the Ray task failed: {_one_line(err)}")
+                    done(k, outcome)
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
+        finally:
+            if started:
+                ray.shutdown()
+
+
+def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:
+    """The executor ``name`` (``local`` or ``ray``); ``workers``: local processes (or Ray's local CPUs)."""
+    if name == "local":
+        if address is not None:
+            raise InvalidInputError(
+                "--address is for --executor ray; the local executor runs on this machine"
+            )
+        return LocalExecutor(workers)
+    if name == "ray":
+        return RayExecutor(address, cpus=workers if workers > 1 else None)
+    raise InvalidInputError(f"unknown executor {name!r}; executors: {', '.join(EXECUTORS)}")
