@@ -165,7 +165,7 @@ def _warn(console: Console, outcomes: list[JobOutcome]) -> None:
             text = f"kinesynth: warning: {outcome.where}: {line}"
             if len(text) > WARNING_WIDTH:
                 text = text[: WARNING_WIDTH - 30] + " ... (in full in metrics.json)"
-            console.print(Text(text))
+            console.print(Text(text), soft_wrap=True)
 
 
 def _errors(console: Console, outcomes: list[JobOutcome]) -> bool:
@@ -173,7 +173,7 @@ def _errors(console: Console, outcomes: list[JobOutcome]) -> bool:
     for outcome in outcomes:
         if outcome.error:
             failed = True
-            console.print(Text(f"kinesynth: error: {outcome.error}"))
+            console.print(Text(f"kinesynth: error: {outcome.error}"), soft_wrap=True)
     return failed
 
 
