@@ -130,7 +130,7 @@ class RayExecutor:
             options.update(num_cpus=self.cpus or os.cpu_count() or 1, include_dashboard=False)
         try:
             ray.init(address=self.address, **options)
-        except (ConnectionError, RuntimeError, ValueError) as err:
+        except Exception as err:  # Ray raises bare Exception when a node does not come up in time
             where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
             raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}") from None
         return True
