@@ -5,8 +5,8 @@ Each subcommand is one ``add_<name>_command(subparsers)`` function that builds i
 append it to ``COMMANDS``. Every ``KinesynthError`` raised by a handler is printed as one line
 ``kinesynth: error: <message>`` on stderr and gives exit code 2; argparse usage errors give 2 as well.
 
-``run`` and ``check`` are the front ends of :mod:`kinesynth.scenario` (their handlers import it
-lazily); a malformed scenario prints one ``kinesynth: error: file:line: ...`` line per problem.
+``run`` and ``check`` are the front ends of :mod:`kinesynth.scenario`. Handlers import what they need
+(robot models, solvers, plots) when they run, so that ``kinesynth --help`` imports none of it; a malformed scenario prints one ``kinesynth: error: file:line: ...`` line per problem.
 
 The table builders (``robots_table``, ``robot_summary_table``, ``joints_table``, ``pair_filter_table``)
 are public so that scripts can print the same tables as ``kinesynth robots``.
@@ -15,20 +15,23 @@ are public so that scripts can print the same tables as ``kinesynth robots``.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
+from typing import TYPE_CHECKING
 
 import kinesynth
 from kinesynth.errors import KinesynthError
-from kinesynth.robots import Robot, list_robots, load_robot
 from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL
+
+if TYPE_CHECKING:  # rich and the robot models (Pinocchio) are imported where a handler needs them
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    from kinesynth.robots import Robot
 
 PROG = "kinesynth"
 
@@ -37,7 +40,7 @@ ERROR_EXIT = 2
 #: keep one line per row.
 PIPE_WIDTH = 200
 
-Handler = Callable[[argparse.Namespace, Console], int]
+Handler = Callable[[argparse.Namespace, "Console"], int]
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -45,6 +48,8 @@ Handler = Callable[[argparse.Namespace, Console], int]
 # ----------------------------------------------------------------------------------------------------
 def make_console() -> Console:
     """A rich console on stdout; off a terminal (and without ``COLUMNS``) PIPE_WIDTH columns wide."""
+    from rich.console import Console
+
     console = Console()
     if not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = PIPE_WIDTH
@@ -53,11 +58,16 @@ def make_console() -> Console:
 
 def _text(value: object) -> Text:
     """A table cell shown literally (no rich markup in robot names or file paths)."""
+    from rich.text import Text
+
     return Text(str(value))
 
 
 def _number(value: float, digits: int = 3) -> Text:
-    return Text("inf" if np.isposinf(value) else "-inf" if np.isneginf(value) else f"{value:.{digits}f}")
+    from rich.text import Text
+
+    text = f"{value:.{digits}f}" if not math.isinf(value) else "inf" if value > 0 else "-inf"
+    return Text(text)
 
 
 def joint_type(robot: Robot, index: int) -> str:
@@ -68,6 +78,10 @@ def joint_type(robot: Robot, index: int) -> str:
 
 def robots_table(names: Sequence[str] | None = None) -> Table:
     """One row per robot: name, kind, DOF, active collision pairs, skin sensors, source."""
+    from rich.table import Table
+
+    from kinesynth.robots import list_robots, load_robot
+
     table = Table(title="kinesynth built-in robots")
     table.add_column("name", no_wrap=True, style="bold")
     table.add_column("kind")
@@ -90,6 +104,8 @@ def robots_table(names: Sequence[str] | None = None) -> Table:
 
 def robot_summary_table(robot: Robot) -> Table:
     """Key facts of one robot: source files, DOF, floating base, named postures, pairs, skin."""
+    from rich.table import Table
+
     info = robot.info
     table = Table(title=f"robot {robot.name}", show_header=False)
     table.add_column("property", style="bold", no_wrap=True)
@@ -117,6 +133,8 @@ def robot_summary_table(robot: Robot) -> Table:
 
 def joints_table(robot: Robot) -> Table:
     """One row per actuated joint: position limits, velocity, acceleration and effort limits."""
+    from rich.table import Table
+
     table = Table(
         title=f"{robot.name} joints",
         caption="revolute: rad, rad/s, rad/s², N·m; prismatic: m, m/s, m/s², N",
@@ -140,6 +158,9 @@ def joints_table(robot: Robot) -> Table:
 
 def pair_filter_table(robot: Robot) -> Table:
     """How the collision pairs were filtered: all pairs, each rule's removals, the active pairs."""
+    from rich.table import Table
+    from rich.text import Text
+
     report = robot.info.pair_filter
     table = Table(title=f"{robot.name} collision-pair filter")
     table.add_column("step")
@@ -183,7 +204,7 @@ def add_robots_command(subparsers: argparse._SubParsersAction) -> None:
         description="Joints, limits, named postures, floating base and collision-pair filter of one robot.",
     )
     show.add_argument(
-        "name", metavar="NAME", help=f"a built-in robot ({', '.join(list_robots())}) or a .urdf path"
+        "name", metavar="NAME", help="a built-in robot (kinesynth robots lists them) or a .urdf path"
     )
     show.set_defaults(handler=run_robots_show)
 
@@ -194,6 +215,8 @@ def run_robots_list(args: argparse.Namespace, console: Console) -> int:
 
 
 def run_robots_show(args: argparse.Namespace, console: Console) -> int:
+    from kinesynth.robots import load_robot
+
     print_robot(console, load_robot(args.name))
     return 0
 
@@ -210,6 +233,8 @@ def _jobs(value: str) -> int:
 
 def error_console() -> Console:
     """A rich console on stderr (progress bars, warnings, errors), PIPE_WIDTH wide off a terminal."""
+    from rich.console import Console
+
     console = Console(stderr=True)
     if not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = PIPE_WIDTH

@@ -126,3 +126,37 @@ def test_readme_python_examples_run(tmp_path: Path) -> None:
         result = run_python([str(script)], tmp_path)
         assert result.returncode == 0, f"README example {number}: {result.stderr}"
     assert (tmp_path / "edit.json").stat().st_size > 1000
+
+
+HEAVY = (
+    "matplotlib",
+    "toppra",
+    "pinocchio",
+    "numpy",
+    "kinesynth.solvers.timing",
+    "kinesynth.scenario.runner",
+)
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["check", "--help"], ["robots", "--help"]])
+def test_help_imports_no_solver_nor_matplotlib(tmp_path: Path, argv: list[str]) -> None:
+    """``kinesynth --help`` stays fast: it imports neither matplotlib nor toppra (nor the robot models)."""
+    probe = (
+        "import contextlib, io, sys\n"
+        "from kinesynth.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        f"    code = main({argv!r})\n"
+        "assert code == 0 and 'usage: kinesynth' in out.getvalue(), out.getvalue()\n"
+        f"print(sorted(name for name in {HEAVY!r} if name in sys.modules))\n"
+    )
+    result = run_python(["-c", probe], tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]", result.stdout
+
+
+def test_the_lazy_package_exports_every_public_name() -> None:
+    for name in ks.__all__:
+        assert getattr(ks, name) is not None, name
+    assert ks.load_robot.__module__ == "kinesynth.robots.registry"
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        ks.no_such_name  # noqa: B018

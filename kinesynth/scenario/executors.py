@@ -20,10 +20,8 @@ from __future__ import annotations
 
 import importlib
 import logging
-import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -82,6 +80,9 @@ class LocalExecutor:
                 progress = None if step is None else (lambda label, k=k: step(k, label))
                 done(k, run_job(job, progress))
             return
+        import multiprocessing
+        from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=context) as pool:
             futures: dict[Future[JobOutcome], int] = {
