@@ -181,8 +181,26 @@ def test_metrics(reach_results: Path) -> None:
     assert time_step["velocity"]["ratio"] <= 1.001 and time_step["acceleration"]["ratio"] <= 1.001
     assert time_step["duration_s"] == pytest.approx(timed["duration_s"])
     # Table 2: the motion generated at an example's adverbs is that example, up to the resampling
+    # (examples are numbered from 1, as in the README and the trajectory's name reach_example_2)
     example = metrics["steps"][2]["rms_vs_example"]
-    assert example["example"] == 1 and example["max_rad"] < 2e-3
+    assert example["example"] == 2 and example["max_rad"] < 2e-3
+    assert metrics["trajectories"]["reach_example_2"]["rms_vs_example"]["example"] == 2
+    assert sorted(metrics["steps"][1]["kept"] + [d["example"] for d in metrics["steps"][1]["dropped"]]) == [
+        1,
+        2,
+        3,
+        4,
+        5,
+        6,
+    ]
+    # untimed products say so; the time step's product is timed
+    assert [
+        metrics["trajectories"][n]["timed"] for n in ("reach_example_2", "reach_new", "reach_new_timed")
+    ] == [
+        False,
+        False,
+        True,
+    ]
     assert metrics["steps"][3]["rms_vs_ground_truth"]["max_rad"] < 0.1
 
 
@@ -257,7 +275,7 @@ def test_demonstrations_from_files(tmp_path: Path) -> None:
 def test_bicep_curl_shows_the_thesis_failure() -> None:
     result = run_once(SCENARIOS / "bicep_curl.yaml")
     fit = result.steps[1]
-    assert fit["kept"] == [4] and len(fit["dropped"]) == 4  # one structure per repetition count
+    assert fit["kept"] == [5] and len(fit["dropped"]) == 4  # one structure per repetition count
     generate = result.steps[2]
     assert generate["rms_vs_ground_truth"]["max_rad"] > 0.2  # asked for 2 curls, it curls 5 times
     assert any("cannot generalise" in w for w in result.warnings)

@@ -271,32 +271,65 @@ def _write_sweep_summary(folder: Path, outcomes: list[JobOutcome]) -> None:
     atomic_write(folder / METRICS_FILE, lambda fh: fh.write(data))
 
 
-def _ratio(metrics: dict, kind: str) -> str:
+def _ratio(metrics: dict, kind: str) -> Text:
+    """The worst ratio to a limit with its joint; above 1 marked ``!`` (in red)."""
     value = metrics.get("worst_limit_ratio", {}).get(kind)
-    return "" if not value else f"{value['ratio']:.2f} ({value['joint']})"
+    if not value:
+        return Text("")
+    if value["ratio"] > 1.0:
+        return Text(f"{value['ratio']:.2f}! ({value['joint']})", style="bold red")
+    return Text(f"{value['ratio']:.2f} ({value['joint']})")
+
+
+def _figure(metrics: dict, key: str, digits: str = ".3g") -> Text:
+    value = (metrics.get(key) or {}).get("max_rad")
+    return Text("" if value is None else f"{value:{digits}}")
 
 
 def trajectory_table(outcome: JobOutcome, title: str) -> Table:
+    """One row per trajectory: timed or not, samples, duration, worst limit ratios (velocity and
+    acceleration from the samples; > 1 marked), closest distance, RMS at the example with the same
+    adverbs and against the teacher's noise-free motion."""
     table = Table(title=title)
     table.add_column("trajectory", no_wrap=True, style="bold")
+    table.add_column("timed")
     table.add_column("samples", justify="right")
     table.add_column("duration (s)", justify="right")
     table.add_column("velocity / limit", justify="right")
     table.add_column("acceleration / limit", justify="right")
     table.add_column("min distance (mm)", justify="right")
+    table.add_column("RMS at example (rad)", justify="right")
     table.add_column("RMS vs truth (rad)", justify="right")
+    untimed = over = False
     for name, metrics in outcome.summary.items():
         distance = (metrics.get("min_distance") or {}).get("distance_m")
-        truth = (metrics.get("rms_vs_ground_truth") or {}).get("max_rad")
+        timed = bool(metrics.get("timed"))
+        untimed = untimed or not timed
+        ratios = metrics.get("worst_limit_ratio", {})
+        over = over or any(
+            (ratios.get(k) or {}).get("ratio", 0.0) > 1.0 for k in ("velocity", "acceleration")
+        )
         table.add_row(
             Text(name),
+            Text("yes") if timed else Text("untimed", style="yellow"),
             Text(str(metrics.get("samples", ""))),
             Text(f"{metrics.get('duration_s', 0.0):.2f}"),
-            Text(_ratio(metrics, "velocity")),
-            Text(_ratio(metrics, "acceleration")),
+            _ratio(metrics, "velocity"),
+            _ratio(metrics, "acceleration"),
             Text("" if distance is None else f"{1000 * distance:.1f}"),
-            Text("" if truth is None else f"{truth:.3g}"),
+            _figure(metrics, "rms_vs_example"),
+            _figure(metrics, "rms_vs_ground_truth"),
         )
+    notes = [
+        "RMS at example: against the example with the same adverbs; vs truth: the shape against the teacher's noise-free motion"
+    ]
+    if untimed:
+        notes.append(
+            "untimed: the motion's own sample times, not timed under the robot's limits (a time step does that)"
+        )
+    if over:
+        notes.append("!: above the limit")
+    table.caption = "; ".join(notes)
     return table
 
 

@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from kinesynth.robots import Robot
-from kinesynth.scenario.spec import ANGLE_UNITS, LENGTH_UNITS, KeyframeSpec, Units
+from kinesynth.scenario.spec import KeyframeSpec, Units
 from kinesynth.scenario.sweep import Variant
 from kinesynth.synthesis.keyframes import KeyframeMotion
 from kinesynth.synthesis.verbs import Verb
@@ -29,10 +29,18 @@ __all__ = [
     "Motion",
     "RunState",
     "default_posture",
+    "example_number",
     "is_prismatic",
 ]
 
 T = TypeVar("T")
+
+
+def example_number(index: int) -> int:
+    """The number of example ``index`` (0-based) in every scenario output: plots, ``metrics.json``,
+    trajectory names and the README count examples from 1, as the thesis does."""
+    return index + 1
+
 
 #: named postures tried, in order, when a keyframe names none
 DEFAULT_POSTURES = ("standing", "rest", "neutral")
@@ -111,12 +119,15 @@ class RunState:
         self.latest["motion"] = name
         self.add_trajectory(name, motion.sample(rate_hz), {"made_by": made_by})
 
-    def add_trajectory(self, name: str, traj: Trajectory, detail: dict[str, Any] | None = None) -> None:
+    def add_trajectory(
+        self, name: str, traj: Trajectory, detail: dict[str, Any] | None = None, timed: bool = False
+    ) -> None:
+        """A trajectory product; ``timed``: its times come from timing under the robot's limits (else
+        they are the motion's own, and nothing says that it respects the velocity and acceleration limits)."""
         self.trajectories[name] = traj
         self.order.append(name)
         self.latest["trajectory"] = name
-        if detail:
-            self.trajectory_metrics.setdefault(name, {}).update(detail)
+        self.trajectory_metrics.setdefault(name, {}).update({**(detail or {}), "timed": timed})
 
     def _pick(self, kind: str, name: str | None, store: dict[str, T]) -> tuple[str, T]:
         key = self.latest[kind] if name is None else name
@@ -146,12 +157,6 @@ class RunState:
         self.files.append(relative)
 
     # ------------------------------------------------------------------------------- units and postures
-    def joint_scale(self, name: str) -> tuple[float, str]:
-        """Factor from SI to the scenario's unit, and the unit, for joint ``name``."""
-        if is_prismatic(self.robot, name):
-            return 1.0 / LENGTH_UNITS[self.units.length], self.units.length
-        return 1.0 / ANGLE_UNITS[self.units.angle], self.units.angle
-
     def joint_value(self, name: str, value: float) -> float:
         return self.units.joint(is_prismatic(self.robot, name), value)
 

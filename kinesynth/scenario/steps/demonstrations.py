@@ -27,7 +27,7 @@ from kinesynth.scenario.spec import (
     PositiveFloat,
     Spec,
 )
-from kinesynth.scenario.state import ExampleSet, RunState
+from kinesynth.scenario.state import ExampleSet, RunState, example_number
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.demonstrations import Demonstrator
 from kinesynth.trajectory import Trajectory
@@ -222,7 +222,7 @@ def run(state: RunState, spec: DemonstrationsSpec) -> dict[str, Any]:
         examples = _from_files(state, spec, spec.files)
     else:
         examples = _from_keyframes(state, spec, spec.examples or [])
-    examples.labels = [f"example {i}" for i in range(len(examples.trajectories))]
+    examples.labels = [f"example {example_number(i)}" for i in range(len(examples.trajectories))]
     state.add_examples(spec.name, examples)
     return {
         "source": examples.source,

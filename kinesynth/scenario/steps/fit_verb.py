@@ -13,7 +13,7 @@ from pydantic import Field
 
 from kinesynth.scenario.checking import CheckContext, Product
 from kinesynth.scenario.spec import Name, NamedSpec, NonNegativeFloat, PositiveFloat, Spec
-from kinesynth.scenario.state import FittedVerb, RunState
+from kinesynth.scenario.state import FittedVerb, RunState, example_number
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.segmentation import SegmentationSettings
 from kinesynth.synthesis.verbs import Verb
@@ -94,8 +94,8 @@ def run(state: RunState, spec: FitVerbSpec) -> dict[str, Any]:
     report = verb.report
     return {
         "examples": name,
-        "kept": list(report.kept),
-        "dropped": [{"example": i, "reason": reason} for i, reason in report.dropped],
+        "kept": [example_number(i) for i in report.kept],
+        "dropped": [{"example": example_number(i), "reason": reason} for i, reason in report.dropped],
         "keytime_counts": list(report.keytime_counts),
         "num_keytimes": report.num_keytimes,
     }

@@ -16,7 +16,7 @@ from pydantic import Field
 
 from kinesynth.scenario.checking import CheckContext, Product
 from kinesynth.scenario.spec import FiniteFloat, Name, NamedSpec, PositiveFloat
-from kinesynth.scenario.state import ExampleSet, RunState
+from kinesynth.scenario.state import ExampleSet, RunState, example_number
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.demonstrations import Demonstrator
 from kinesynth.trajectory import Trajectory
@@ -69,7 +69,7 @@ def _vs_example(motion: Trajectory, examples: ExampleSet, adverbs: np.ndarray) -
     if not np.isclose(example.duration, motion.duration, atol=1e-9):
         return None
     rms = motion.rms(example)
-    return {"example": matches[0], "per_joint_rad": rms.tolist(), "max_rad": float(rms.max())}
+    return {"example": example_number(matches[0]), "per_joint_rad": rms.tolist(), "max_rad": float(rms.max())}
 
 
 def _truth_teacher(examples: ExampleSet, adverbs: np.ndarray) -> str | None:

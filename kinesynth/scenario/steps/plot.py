@@ -10,8 +10,8 @@ from matplotlib.figure import Figure
 
 from kinesynth.scenario import plots
 from kinesynth.scenario.checking import TRAJECTORY_KINDS, CheckContext
-from kinesynth.scenario.spec import LENGTH_UNITS, Name, Spec, check_output
-from kinesynth.scenario.state import ExampleSet, RunState
+from kinesynth.scenario.spec import Name, Spec, check_output
+from kinesynth.scenario.state import ExampleSet, RunState, example_number, is_prismatic
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.segmentation import ChainKinematics, SegmentationSettings, segment, select_examples
 from kinesynth.trajectory import Trajectory
@@ -66,6 +66,16 @@ def _default_title(state: RunState, kind: str, names: list[str], examples: str |
     return f"{state.title} ({state.robot.name}): {', '.join(names)}"
 
 
+def _kept(state: RunState, name: str) -> set[int] | None:
+    """The examples (0-based) that the latest verb fitted to example set ``name`` kept (None: no verb)."""
+    fitted = [f.verb for f in state.verbs.values() if f.examples == name]
+    return set(fitted[-1].report.kept) if fitted else None
+
+
+def _label(state: RunState, examples: ExampleSet, i: int) -> str:
+    return f"example {example_number(i)}: {adverb_label(state, examples, examples.adverbs[i])}"
+
+
 def _centroid_figure(state: RunState, name: str, spec: PlotSpec) -> Figure:
     examples = state.examples[name]
     fitted = [f.verb for f in state.verbs.values() if f.examples == name]
@@ -87,31 +97,44 @@ def _centroid_figure(state: RunState, name: str, spec: PlotSpec) -> Figure:
     panels = []
     for i, traj in enumerate(examples.trajectories):
         distance = kinematics.centroid_distance(traj.positions)
-        label = f"example {i}: {adverb_label(state, examples, examples.adverbs[i])}"
-        panels.append((label, traj.times - traj.start_time, distance, keytimes[i], i in kept))
+        panels.append(
+            (_label(state, examples, i), traj.times - traj.start_time, distance, keytimes[i], i in kept)
+        )
     title = (
         spec.title
         or f"{state.scenario_name} ({state.robot.name}): kinematic centroid of {name!r} and its keytimes"
     )
-    return plots.centroid_figure(panels, title, (1.0 / LENGTH_UNITS[state.units.length], state.units.length))
+    return plots.centroid_figure(panels, title, plots.joint_scale(prismatic=True))
 
 
 def _joints_figure(state: RunState, spec: PlotSpec) -> tuple[Figure, dict[str, Any]]:
     names = spec.trajectories or [state.latest["trajectory"]]
     curves = [(n, state.trajectories[n]) for n in names]
-    examples: list[tuple[str, Trajectory]] = []
+    examples: list[tuple[str, Trajectory, bool]] = []
     example_name = None
     if spec.kind == "examples":
         example_name, example_set = state.example_set(spec.examples)
+        kept = _kept(state, example_name)
         examples = [
-            (f"example {i}: {adverb_label(state, example_set, row)}", t)
-            for i, (t, row) in enumerate(zip(example_set.trajectories, example_set.adverbs, strict=True))
+            (_label(state, example_set, i), t, kept is None or i in kept)
+            for i, t in enumerate(example_set.trajectories)
         ]
-    joints = spec.joints or plots.moving_joints([t for _, t in curves] + [t for _, t in examples])
+    everything = [t for _, t in curves] + [t for _, t, _ in examples]
+    joints = spec.joints or plots.moving_joints(everything)
+    note = None if spec.joints else plots.left_out_note(everything, joints)
     title = spec.title or _default_title(state, spec.kind, names, example_name)
-    scale = {j: state.joint_scale(j) for j in joints}
-    figure = plots.joints_figure(curves, joints, title, scale, examples)
-    return figure, {"trajectories": names, "joints": joints}
+    robot = state.robot
+    scale = {j: plots.joint_scale(is_prismatic(robot, j)) for j in joints}
+    limits = {
+        j: (float(robot.lower[robot.joint_index(j)]), float(robot.upper[robot.joint_index(j)]))
+        for j in joints
+    }
+    figure = plots.joints_figure(curves, joints, title, scale, examples, limits=limits, note=note)
+    return figure, {
+        "trajectories": names,
+        "joints": joints,
+        "units": {"angle": plots.ANGLE_UNIT, "length": plots.LENGTH_UNIT},
+    }
 
 
 def run(state: RunState, spec: PlotSpec) -> dict[str, Any]:

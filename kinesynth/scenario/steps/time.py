@@ -69,7 +69,7 @@ def run(state: RunState, spec: TimeSpec) -> dict[str, Any]:
         grid_points=spec.grid_points,
         max_jerk=max_jerk,
     )
-    state.add_trajectory(spec.name, result.trajectory, {"made_by": "time"})
+    state.add_trajectory(spec.name, result.trajectory, {"made_by": "time"}, timed=True)
     return {
         "input": source,
         "method": result.method,
