@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import logging
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -129,11 +130,14 @@ class RayExecutor:
         options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
         if self.address is None:
             options.update(num_cpus=self.cpus or os.cpu_count() or 1, include_dashboard=False)
-        try:
-            ray.init(address=self.address, **options)
-        except Exception as err:  # Ray raises bare Exception when a node does not come up in time
-            where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
-            raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}") from None
+        with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
+            warnings.simplefilter("always")
+            try:
+                ray.init(address=self.address, **options)
+            except Exception as err:  # Ray raises bare Exception when a node does not come up in time
+                where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
+                said = "".join(f" ({_one_line(w.message)})" for w in caught[:1])
+                raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}{said}") from None
         return True
 
     def run(self, jobs: Sequence[Job], done: Done, step: Step | None = None) -> None:
