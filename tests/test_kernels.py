@@ -105,7 +105,6 @@ def test_bad_input_names_the_argument() -> None:
         (RadialBasisRegressor(), x, y[:5], r"Y must have shape \(12, k\)"),
         (RadialBasisRegressor(), np.where(x > 1.5, np.inf, x), y, "X.*finite"),
         (RadialBasisRegressor(), np.vstack([x[:11], x[3]]), y, "rows 3 and 11 of X are equal"),
-        (RadialBasisRegressor(mode="augmented"), x[:3], y[:3], "at least 4 samples"),
     ]
     for model, xx, yy, message in cases:
         with pytest.raises(InvalidInputError, match=message):
@@ -113,6 +112,16 @@ def test_bad_input_names_the_argument() -> None:
     fitted = RadialBasisRegressor().fit(x, y)
     with pytest.raises(InvalidInputError, match=r"X must have shape \(any, 3\)"):
         fitted.predict(x[:, :2])
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_augmented_mode_with_undetermined_polynomial_still_interpolates(kernel: str) -> None:
+    """Three samples in three inputs, and collinear samples: the minimum-norm augmented solution."""
+    x, y = data()
+    for inputs in (x[:3], np.outer(np.linspace(0.0, 1.0, 5), [1.0, 2.0, -1.0])):
+        outputs = y[: len(inputs)]
+        model = RadialBasisRegressor(kernel=kernel, mode="augmented").fit(inputs, outputs)
+        np.testing.assert_allclose(model.predict(inputs), outputs, atol=1e-8)
 
 
 def test_restored_regressor_predicts_alike_and_checks_its_arrays() -> None:

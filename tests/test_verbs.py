@@ -113,7 +113,7 @@ def reference_thesis(verb: Verb, query: np.ndarray) -> np.ndarray:
 def test_vectorised_encoding_equals_the_per_index_formulas(teacher: Demonstrator, reach, kernel: str) -> None:
     examples, adverbs = reach
     query = thesis_adverbs("reach", [[7, 45, 80], [12, 30, 110], [6, 38, 100]])
-    thesis = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200)
+    thesis = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200, mode="thesis")
     np.testing.assert_allclose(thesis.evaluate(query)[0], reference_thesis(thesis, query), atol=1e-9)
     if kernel == "bspline":
         return  # not a SciPy kernel
@@ -154,7 +154,14 @@ def test_leave_one_out_generalisation_for_reach(teacher: Demonstrator) -> None:
     inside, corner = [], []
     for i in range(len(adverbs)):
         keep = [j for j in range(len(adverbs)) if j != i]
-        verb = quiet_fit([truth[j] for j in keep], adverbs[keep], robot=teacher.robot, num_points=300)
+        verb = quiet_fit(
+            [truth[j] for j in keep],
+            adverbs[keep],
+            robot=teacher.robot,
+            num_points=300,
+            kernel="gaussian",
+            mode="thesis",
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", KinesynthWarning)  # the corners are outside the hull
             free = verb.generate(adverbs[i], 100.0, project=False)
@@ -234,27 +241,48 @@ def test_segmentation_of_fast_recordings_matches_the_full_rate_peaks(teacher: De
 
 
 # ----------------------------------------------------------------------------------------- selection
-def test_an_extra_curl_is_dropped_and_reported(teacher: Demonstrator) -> None:
+def test_an_extra_curl_is_dropped_by_the_thesis_alignment_and_kept_by_matching(teacher: Demonstrator) -> None:
     """Five takes of a two-curl motion, labelled by an intended tempo; in take 3 the teacher curls
-    three times. That take has one more keytime and is dropped, with its reason."""
+    three times. The thesis alignment drops that take (one more keytime), with its reason. The matched
+    alignment registers it: its third curl's centroid maximum stands out by only a quarter of the
+    centroid range (0.4 of the reference's typical maximum, under MAX_MISMATCH), it is left out of the
+    keytime set, the take is kept and reproduced at its adverbs."""
     reps = [2, 2, 2, 3, 2]
     takes = [teacher.demonstrate("bicep_curl", [[n]], seed=10 + i)[0] for i, n in enumerate(reps)]
     tempo = np.array([[0.8], [0.9], [1.0], [1.1], [1.2]])
-    with pytest.warns(KinesynthWarning, match="1 of 5 examples dropped"):
-        verb = Verb.fit(takes, tempo, robot=teacher.robot)
+    with pytest.warns(KinesynthWarning) as record:
+        verb = Verb.fit(takes, tempo, robot=teacher.robot, alignment="thesis")
+    messages = [str(w.message) for w in record]
+    assert any("1 of 5 examples dropped" in m for m in messages)
+    assert any("does not reproduce 1 of 5 examples" in m and "example 3 (dropped)" in m for m in messages)
     assert verb.report.kept == (0, 1, 2, 4)
     assert [i for i, _ in verb.report.dropped] == [3]
     reason = verb.report.dropped[0][1]
     assert "example 3 has 5 keytimes" in reason and "have 4" in reason
     assert verb.report.keytime_counts == (4, 4, 4, 5, 4)
     assert "dropped example 3" in str(verb.report)
+    assert verb.report.not_reproduced == (3,)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", KinesynthWarning)  # nothing dropped, every example reproduced
+        matched = Verb.fit(takes, tempo, robot=teacher.robot)
+    report = matched.report
+    assert report.kept == (0, 1, 2, 3, 4) and report.num_keytimes == 4 and report.alignment == "matched"
+    # the third curl stands out by a quarter of the range, the reference's typical maximum by 0.63
+    assert 0.35 < report.mismatch[3] < 0.45 and max(report.mismatch[i] for i in (0, 1, 2, 4)) < 0.05
+    assert max(report.example_rms) <= 1e-3 and not report.not_reproduced
+    # take 3's shared keytimes are two of its three maxima, each within a sample of a found maximum
+    found = verb.report.keytimes[3]
+    assert all(min(abs(k - f) for f in found) < 1e-9 for k in report.keytimes[3])
 
 
 def test_bicep_curl_repetitions_cannot_generalise(teacher: Demonstrator) -> None:
     adverbs = thesis_adverbs("bicep_curl", APPENDIX_A["bicep_curl"])
     examples = teacher.ground_truth("bicep_curl", adverbs)
     with pytest.warns(KinesynthWarning) as record:
-        verb = Verb.fit(examples, adverbs, robot=teacher.robot)
+        verb = Verb.fit(
+            examples, adverbs, robot=teacher.robot, alignment="thesis", mode="thesis", kernel="gaussian"
+        )
     messages = " ".join(str(w.message) for w in record)
     assert "4 of 5 examples dropped" in messages and "cannot generalise" in messages
     assert verb.num_examples == 1 and verb.report.kept == (4,)  # the most keytimes wins the tie
@@ -262,8 +290,13 @@ def test_bicep_curl_repetitions_cannot_generalise(teacher: Demonstrator) -> None
     with pytest.warns(KinesynthWarning, match="cannot generalise"):
         one = verb.generate([1.0], 100.0, duration=examples[0].duration, project=False)
     assert shape_rms(one, examples[0]) > 0.05  # Table 5: far from the one-curl example
-    with pytest.raises(InvalidInputError, match="augmented"):
-        quiet_fit(examples, adverbs, robot=teacher.robot, mode="augmented")
+    assert "does not reproduce 4 of 5 examples" in messages and verb.report.not_reproduced == (0, 1, 2, 3)
+    # the matched alignment cannot register different numbers of curls either: whole curls are unmatched
+    matched = quiet_fit(examples, adverbs, robot=teacher.robot)
+    assert matched.report.kept == (4,) and all(matched.report.mismatch[i] > 0.9 for i in range(4))
+    assert all(
+        "cannot be registered" in reason and "mismatch 1.00" in reason for _, reason in matched.report.dropped
+    )
 
 
 # -------------------------------------------------------------------------------------- extrapolation
@@ -467,7 +500,8 @@ def test_absurd_adverbs_and_sizes_are_refused_before_work(teacher: Demonstrator,
             warnings.simplefilter("ignore", KinesynthWarning)
             warnings.simplefilter("error", RuntimeWarning)  # no NumPy overflow chatter either
             with pytest.raises(
-                InvalidInputError, match=r"adverbs \[1[0-9e.+]+, .*more than the 10,000,000 samples"
+                InvalidInputError,
+                match=r"adverbs \[1[0-9e.+]+, .*(more than the 10,000,000 samples|eq. \(15\) overflows)",
             ):
                 verb.generate(query, project=False)
             with pytest.raises(InvalidInputError, match="adverbs"):

@@ -17,7 +17,9 @@ Fitting modes
     ``D[i, j] = φ(‖z_i - z_j‖)`` (eq. 11-12).
     ``mode="augmented"``, the RBF and the degree-1 polynomial solved together,
     ``[[D, A], [Aᵀ, 0]] [r; x] = [Y; 0]`` (SciPy's ``RBFInterpolator`` with ``degree=1``). It is the
-    well-posed form for conditionally positive definite kernels (thin plate) and needs E ≥ d + 1.
+    well-posed form for conditionally positive definite kernels (thin plate). When the inputs do not
+    determine a degree-1 polynomial (fewer than d + 1 affinely independent samples, e.g. collinear
+    inputs) the system's minimum-norm solution is taken, as eq. (6) does for the thesis mode.
     ``smoothing`` > 0 is added to the diagonal of D in both modes: 0 interpolates the samples exactly.
     All k outputs are one right-hand side, so each step is one solve, never a loop over outputs.
 
@@ -201,11 +203,6 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
             raise InvalidInputError(
                 f"Y must have shape ({count}, k) or ({count},), one row per row of X; got shape {outputs.shape}"
             )
-        if mode == "augmented" and count < dims + 1:
-            raise InvalidInputError(
-                f"mode='augmented' needs at least {dims + 1} samples for a degree-1 polynomial in {dims} "
-                f"inputs, got {count}; use mode='thesis' or add samples"
-            )
         center = inputs.mean(axis=0)
         spread = self._spread(inputs)
         points = (inputs - center) / spread
@@ -276,7 +273,9 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
         cls, kernel: str, points: FloatArray, widths: FloatArray, outputs: FloatArray, smoothing: float
     ) -> FloatArray:
         count, dims = points.shape
-        if kernel in _SCIPY_KERNELS:
+        poly = np.hstack([np.ones((count, 1)), points])
+        determined = np.linalg.matrix_rank(poly) == dims + 1
+        if determined and kernel in _SCIPY_KERNELS:
             # RBFInterpolator is linear in its data: fitted on the identity (the cardinal functions, E
             # right-hand sides) its coefficients times the data are those of a fit on the data, without a
             # LAPACK solve over thousands of right-hand sides.
@@ -295,12 +294,13 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
                 ours = features(kernel, probe, points, widths) @ weights
                 if np.allclose(ours, cardinal(probe), rtol=0.0, atol=1e-9):
                     return weights @ outputs
-        # the B-spline kernel (not in SciPy), or SciPy's internals changed: the same augmented system
+        # the B-spline kernel (not in SciPy), SciPy's internals changed, or a polynomial the inputs do not
+        # determine (fewer than d + 1 affinely independent samples): the same augmented system, its
+        # minimum-norm solution in the last case (as eq. 6 takes for the thesis mode's linear part)
         gram = kernel_values(kernel, cdist(points, points), widths) + smoothing * np.eye(count)
-        poly = np.hstack([np.ones((count, 1)), points])
         system = np.block([[gram, poly], [poly.T, np.zeros((dims + 1, dims + 1))]])
         rhs = np.vstack([outputs, np.zeros((dims + 1, outputs.shape[1]))])
-        solution = solve_small(system, rhs, "augmented RBF")
+        solution = solve_small(system, rhs, "augmented RBF") if determined else np.linalg.pinv(system) @ rhs
         return np.vstack([solution[count:], solution[:count]])
 
     @staticmethod

@@ -33,13 +33,16 @@ from kinesynth.robots import Robot
 from kinesynth.trajectory import FloatArray
 
 __all__ = [
+    "CentroidPeaks",
     "ChainKinematics",
     "SegmentationSettings",
     "Selection",
     "align",
     "find_keytimes",
+    "find_keytimes_and_prominences",
     "keytime_grid",
     "segment",
+    "segment_peaks",
     "select_examples",
 ]
 
@@ -273,18 +276,27 @@ class SegmentationSettings:
 
 def find_keytimes(distance: FloatArray, times: FloatArray, settings: SegmentationSettings) -> np.ndarray:
     """Sample indices of the keytimes: 0, the prominent maxima of ``distance``, the last sample."""
+    return find_keytimes_and_prominences(distance, times, settings)[0]
+
+
+def find_keytimes_and_prominences(
+    distance: FloatArray, times: FloatArray, settings: SegmentationSettings
+) -> tuple[np.ndarray, FloatArray]:
+    """:func:`find_keytimes` and the prominence of each interior keytime as a fraction of the signal's
+    range (the "relative percent increase" the thesis' conclusion proposes to judge maxima by)."""
     last = len(distance) - 1
     if last < 1:
-        return np.array([0], dtype=int)
+        return np.array([0], dtype=int), np.zeros(0)
     step = float(np.median(np.diff(times)))
     separation = max(1, round(settings.min_separation / step)) if step > 0 else 1
     span = float(np.ptp(distance))
     prominence = max(settings.prominence * span, settings.min_prominence)
-    peaks, _ = find_peaks(distance, distance=separation, prominence=prominence)
+    peaks, properties = find_peaks(distance, distance=separation, prominence=prominence)
     keep = (times[peaks] - times[0] >= settings.min_separation) & (
         times[-1] - times[peaks] >= settings.min_separation
     )
-    return np.concatenate([[0], peaks[keep], [last]]).astype(int)
+    relative = properties["prominences"][keep] / span if span > 0 else np.zeros(int(keep.sum()))
+    return np.concatenate([[0], peaks[keep], [last]]).astype(int), relative
 
 
 #: the centroid is first computed at most this often (s); maxima are then refined at full rate
@@ -296,7 +308,25 @@ def segment(
     examples: Sequence[tuple[FloatArray, FloatArray]],
     settings: SegmentationSettings,
 ) -> list[np.ndarray]:
-    """Keytime sample indices of each example (times (T,), positions (T, n)), all examples at once.
+    """Keytime sample indices of each example (times (T,), positions (T, n)); see :func:`segment_peaks`."""
+    return [found.indices for found in segment_peaks(kinematics, examples, settings)]
+
+
+@dataclass(frozen=True)
+class CentroidPeaks:
+    """One example's keytimes and how much each interior one stands out."""
+
+    indices: np.ndarray  #: keytime sample indices (first and last sample included)
+    prominences: FloatArray  #: relative prominence of each interior keytime (fraction of the range)
+
+
+def segment_peaks(
+    kinematics: ChainKinematics,
+    examples: Sequence[tuple[FloatArray, FloatArray]],
+    settings: SegmentationSettings,
+) -> list[CentroidPeaks]:
+    """Keytime sample indices of each example (times (T,), positions (T, n)), all examples at once, with
+    the relative prominence of each interior keytime (:func:`find_keytimes_and_prominences`).
 
     The centroid distance is computed at about ``1 / COARSE_STEP`` Hz (every sample of recordings
     at up to 200 Hz; every k-th of faster ones), its maxima found by :func:`find_keytimes`, then each maximum is moved to the
@@ -314,12 +344,14 @@ def segment(
         strides.append(stride)
     bounds = np.cumsum([0] + [len(i) for i in picks])
     centroids = kinematics.centroid(np.concatenate([q[i] for (_, q), i in zip(examples, picks, strict=True)]))
-    coarse, origins = [], []
+    coarse, origins, prominences = [], [], []
     for e, ((times, _), idx) in enumerate(zip(examples, picks, strict=True)):
         c = centroids[bounds[e] : bounds[e + 1]]
         origins.append(c[0])
-        found = find_keytimes(np.linalg.norm(c - c[0], axis=1), times[idx], settings)
+        signal = np.linalg.norm(c - c[0], axis=1)
+        found, relative = find_keytimes_and_prominences(signal, times[idx], settings)
         coarse.append(idx[found])
+        prominences.append(relative)
     windows = []  # (example, keytime slot, candidate sample indices) for strided examples
     for e, ((times, _), keys, stride) in enumerate(zip(examples, coarse, strides, strict=True)):
         if stride > 1:
@@ -334,7 +366,7 @@ def segment(
             distance = np.linalg.norm(fine[start : start + len(w)] - origins[e], axis=1)
             coarse[e][k] = w[int(np.argmax(distance))]
             start += len(w)
-    return coarse
+    return [CentroidPeaks(keys, relative) for keys, relative in zip(coarse, prominences, strict=True)]
 
 
 def keytime_grid(num_keytimes: int, num_points: int) -> np.ndarray:

@@ -38,7 +38,7 @@ from __future__ import annotations
 import functools
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike
 from kinesynth.errors import InvalidInputError, KinesynthWarning
 from kinesynth.robots import Robot, list_robots, load_robot
 from kinesynth.solvers.trajectory_projection import project_motion
+from kinesynth.synthesis.alignment import ALIGNMENTS, Peaks, align_examples
 from kinesynth.synthesis.hull import PointHull
 from kinesynth.synthesis.kernels import KERNELS, MODES, RadialBasisRegressor, coincident_pair
 from kinesynth.synthesis.segmentation import (
@@ -54,8 +55,7 @@ from kinesynth.synthesis.segmentation import (
     SegmentationSettings,
     align,
     keytime_grid,
-    segment,
-    select_examples,
+    segment_peaks,
 )
 from kinesynth.synthesis.verb_file import (
     FILE_FORMAT,
@@ -77,7 +77,7 @@ from kinesynth.validation import (
     describe,
 )
 
-__all__ = ["KERNELS", "MAX_NUM_POINTS", "MODES", "FitReport", "Verb", "VerbFileError"]
+__all__ = ["ALIGNMENTS", "KERNELS", "MAX_NUM_POINTS", "MODES", "FitReport", "Verb", "VerbFileError"]
 
 #: fewest samples an example may have
 MIN_SAMPLES = 4
@@ -91,20 +91,46 @@ BLOCK = 256
 
 @dataclass(frozen=True)
 class FitReport:
-    """What ``Verb.fit`` did with each example."""
+    """What ``Verb.fit`` did with each example, and how well the verb reproduces each one.
+
+    The reproduction figures are exact for the stated measure: the verb is evaluated at each example's
+    adverbs (eq. 15, timing restored, no projection) at that example's own sample times (held at its last
+    posture past the generated motion's end) and compared with the example sample by sample.
+    """
 
     kept: tuple[int, ...]  #: indices of the examples encoded
     dropped: tuple[tuple[int, str], ...]  #: (index, reason) of every example left out
-    keytime_counts: tuple[int, ...]  #: number of keytimes found in each example
-    keytimes: tuple[tuple[float, ...], ...]  #: keytime instants (s from the example's start) per example
+    keytime_counts: tuple[int, ...]  #: number of keytimes the segmentation found in each example
+    keytimes: tuple[
+        tuple[float, ...], ...
+    ]  #: keytime instants (s from the start): kept examples' shared ones
     num_keytimes: int  #: keytimes of the kept examples
+    alignment: str = "thesis"  #: how the keytimes were put in correspondence (kinesynth.synthesis.alignment)
+    reference: int | None = None  #: the reference example of the matched alignment
+    mismatch: tuple[float | None, ...] = ()  #: per example: largest unmatched relative prominence (matched)
+    example_rms: tuple[float, ...] = ()  #: per example: RMS (rad) of the verb at its adverbs against it
+    example_max_error: tuple[float, ...] = ()  #: per example: largest absolute joint error (rad)
+    duration_error: tuple[float, ...] = ()  #: per example: generated minus recorded duration (s)
+    tolerance: float = 1e-3  #: RMS (rad) above which an example counts as not reproduced
+
+    @property
+    def not_reproduced(self) -> tuple[int, ...]:
+        """Examples whose RMS exceeds ``tolerance``."""
+        return tuple(i for i, rms in enumerate(self.example_rms) if not rms <= self.tolerance)
 
     def __str__(self) -> str:
         lines = [
             f"kept {len(self.kept)} of {len(self.keytime_counts)} examples {list(self.kept)} "
-            f"({self.num_keytimes} keytimes each)"
+            f"({self.num_keytimes} keytimes each, alignment {self.alignment!r}"
+            + (f", reference example {self.reference})" if self.reference is not None else ")")
         ]
         lines += [f"dropped example {i}: {reason}" for i, reason in self.dropped]
+        for i, rms in enumerate(self.example_rms):
+            state = "kept" if i in self.kept else "dropped"
+            lines.append(
+                f"example {i} ({state}): RMS {rms:.3g} rad, max {self.example_max_error[i]:.3g} rad, "
+                f"duration {self.duration_error[i]:+.4f} s at its adverbs"
+            )
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
@@ -115,17 +141,33 @@ class FitReport:
             "keytime_counts": list(self.keytime_counts),
             "keytimes": [list(k) for k in self.keytimes],
             "num_keytimes": self.num_keytimes,
+            "alignment": self.alignment,
+            "reference": self.reference,
+            "mismatch": list(self.mismatch),
+            "example_rms": list(self.example_rms),
+            "example_max_error": list(self.example_max_error),
+            "duration_error": list(self.duration_error),
+            "tolerance": self.tolerance,
         }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FitReport:
-        """The inverse of :meth:`to_dict` (``KeyError``, ``TypeError``, ``ValueError`` on bad content)."""
+        """The inverse of :meth:`to_dict` (``KeyError``, ``TypeError``, ``ValueError`` on bad content);
+        the fields after ``num_keytimes`` take their defaults when absent (files of earlier versions)."""
+        reference = data.get("reference")
         return cls(
             kept=tuple(int(i) for i in data["kept"]),
             dropped=tuple((int(i), str(r)) for i, r in data["dropped"]),
             keytime_counts=tuple(int(c) for c in data["keytime_counts"]),
             keytimes=tuple(tuple(float(t) for t in k) for k in data["keytimes"]),
             num_keytimes=int(data["num_keytimes"]),
+            alignment=check_choice(data.get("alignment", "thesis"), "report alignment", ALIGNMENTS),
+            reference=None if reference is None else int(reference),
+            mismatch=tuple(None if m is None else float(m) for m in data.get("mismatch", ())),
+            example_rms=tuple(float(v) for v in data.get("example_rms", ())),
+            example_max_error=tuple(float(v) for v in data.get("example_max_error", ())),
+            duration_error=tuple(float(v) for v in data.get("duration_error", ())),
+            tolerance=float(data.get("tolerance", 1e-3)),
         )
 
 
@@ -372,8 +414,8 @@ class Verb:
         *,
         robot: Robot | None = None,
         chain: Sequence[str] | None = None,
-        mode: str = "thesis",
-        kernel: str = "gaussian",
+        mode: str = "augmented",
+        kernel: str = "thin_plate",
         num_points: int = 1000,
         width: float | None = None,
         smoothing: float = 0.0,
@@ -382,6 +424,8 @@ class Verb:
         keytimes: Sequence[Sequence[float]] | None = None,
         joint_names: Sequence[str] | None = None,
         name: str = "verb",
+        alignment: str = "matched",
+        tolerance: float = 1e-3,
     ) -> Verb:
         """Encode ``examples`` (E trajectories) labelled by ``adverbs`` (E, A).
 
@@ -398,8 +442,17 @@ class Verb:
         robustness to noisy examples. ``segmentation`` sets the peak finder
         (:class:`~kinesynth.synthesis.segmentation.SegmentationSettings`).
         Dropped examples are listed in ``verb.report`` and announced by a ``KinesynthWarning``.
+
+        ``alignment``: ``"matched"`` (default) matches centroid maxima across the examples and keeps every
+        example that can be registered; ``"thesis"`` keeps the largest group with equal keytime counts
+        (:mod:`kinesynth.synthesis.alignment`). With ``keytimes=`` the given keytimes are the
+        correspondence (examples with equal counts are kept). After fitting the verb is evaluated at every
+        example's adverbs; ``verb.report`` gives the RMS at each example and a ``KinesynthWarning`` names
+        every example whose RMS exceeds ``tolerance`` (rad).
         """
         name = _check_name(name)
+        alignment = check_choice(alignment, "alignment", ALIGNMENTS)
+        tolerance = check_positive(tolerance, "tolerance", unit="rad")
         regressor = RadialBasisRegressor(
             kernel=check_choice(kernel, "kernel", KERNELS),
             mode=check_choice(mode, "mode", MODES),
@@ -425,24 +478,31 @@ class Verb:
         trajs = _check_examples(examples, joint_names, robot)
         values = _check_adverbs(adverbs, len(trajs))
 
-        # 1. keytimes and selection
-        if keytimes is not None:
-            instants = _check_keytimes(keytimes, trajs)
+        # 1. keytimes and their correspondence across the examples
+        if keytimes is not None:  # the user's correspondence: examples with equal keytime counts
+            given = _check_keytimes(keytimes, trajs)
+            peaks = [Peaks(k, np.ones(len(k) - 2)) for k in given]
+            registration = align_examples(peaks, "thesis")
         else:
-            instants = cls._segment(trajs, robot, chain, settings)
-        selection = select_examples([len(k) for k in instants])
-        kept = list(selection.kept)
+            peaks = cls._segment(trajs, robot, chain, settings)
+            registration = align_examples(peaks, alignment)
+        kept = list(registration.kept)
+        instants = registration.keytimes
         report = FitReport(
-            kept=selection.kept,
-            dropped=selection.dropped,
-            keytime_counts=tuple(len(k) for k in instants),
+            kept=registration.kept,
+            dropped=registration.dropped,
+            keytime_counts=tuple(len(p.instants) for p in peaks),
             keytimes=tuple(tuple(float(t) for t in k) for k in instants),
-            num_keytimes=selection.num_keytimes,
+            num_keytimes=registration.num_keytimes,
+            alignment="thesis" if keytimes is not None else alignment,
+            reference=registration.reference,
+            mismatch=tuple(None if not np.isfinite(m) else float(m) for m in registration.mismatch),
+            tolerance=tolerance,
         )
         cls._warn_dropped(name, report, len(trajs))
 
         # 2. alignment (eq. 1)
-        grid = keytime_grid(selection.num_keytimes, num_points)
+        grid = keytime_grid(registration.num_keytimes, num_points)
         aligned = np.stack(
             [
                 align(trajs[i].times - trajs[i].start_time, trajs[i].positions, np.asarray(instants[i]), grid)
@@ -458,7 +518,7 @@ class Verb:
             regressor.fit(values[kept], rhs)
         except InvalidInputError as err:
             raise InvalidInputError(f"verb {name!r} (kept examples {kept}): {err}") from None
-        return cls(
+        verb = cls(
             name=name,
             joint_names=trajs[0].joint_names,
             regressor=regressor,
@@ -471,6 +531,43 @@ class Verb:
             robot=robot,
             robot_name=None if robot is None else robot.name,
         )
+        verb._check_examples(trajs)
+        return verb
+
+    def _check_examples(self, trajs: list[Trajectory]) -> None:
+        """Evaluate the verb at every example's adverbs (kept or dropped), record the figures in the
+        report, and warn about every example not reproduced within the report's tolerance."""
+        rows = self._rows(self.adverbs)
+        count, joints = self.num_points, len(self.joint_names)
+        rms, worst, duration = [], [], []
+        for row, traj in zip(rows, trajs, strict=True):
+            instants = np.concatenate([[0.0], np.cumsum(np.exp(row[count * joints :]))])
+            times = np.minimum(traj.times - traj.start_time, instants[-1])
+            error = (
+                self._sample(row[: count * joints].reshape(count, joints), instants, times) - traj.positions
+            )
+            rms.append(float(np.sqrt(np.mean(error**2))))
+            worst.append(float(np.abs(error).max()))
+            duration.append(float(instants[-1] - traj.duration))
+        self.report = replace(
+            self.report,
+            example_rms=tuple(rms),
+            example_max_error=tuple(worst),
+            duration_error=tuple(duration),
+        )
+        missed = self.report.not_reproduced
+        if missed:
+            details = "; ".join(
+                f"example {i} ({'kept' if i in self.report.kept else 'dropped'}): RMS {rms[i]:.3g} rad, "
+                f"max {worst[i]:.3g} rad, duration {duration[i]:+.3f} s"
+                for i in missed
+            )
+            warnings.warn(
+                f"verb {self.name!r} does not reproduce {len(missed)} of {len(trajs)} examples within "
+                f"{self.report.tolerance:g} rad RMS at their own adverbs: {details}",
+                KinesynthWarning,
+                stacklevel=3,
+            )
 
     @staticmethod
     def _segment(
@@ -478,14 +575,16 @@ class Verb:
         robot: Robot | None,
         chain: Sequence[str] | None,
         settings: SegmentationSettings,
-    ) -> list[FloatArray]:
+    ) -> list[Peaks]:
         if robot is None:
             raise InvalidInputError(
                 "Verb.fit needs robot= for the kinematic-centroid segmentation (or keytimes= for each example)"
             )
         kinematics = _kinematics(robot, tuple(trajs[0].joint_names), None if chain is None else tuple(chain))
-        indices = segment(kinematics, [(t.times, t.positions) for t in trajs], settings)
-        return [t.times[idx] - t.start_time for t, idx in zip(trajs, indices, strict=True)]
+        found = segment_peaks(kinematics, [(t.times, t.positions) for t in trajs], settings)
+        return [
+            Peaks(t.times[f.indices] - t.start_time, f.prominences) for t, f in zip(trajs, found, strict=True)
+        ]
 
     @staticmethod
     def _warn_dropped(name: str, report: FitReport, count: int) -> None:
@@ -594,7 +693,7 @@ class Verb:
             m = int(np.flatnonzero(bad)[0])
             raise InvalidInputError(
                 f"verb {self.name!r}: adverbs {values[m].tolist()} are so far outside the examples' hull "
-                f"({describe(self._hull.distance(self._scaled(values[m : m + 1]))[0])} example spreads) that "
+                f"({float(self._hull.distance(self._scaled(values[m : m + 1]))[0]):.3g} example spreads) that "
                 "eq. (15) overflows; ask for adverbs near the examples"
             )
         return rows
@@ -633,11 +732,15 @@ class Verb:
             )
         instants = np.concatenate([[0.0], np.cumsum(durations)])
         times = uniform_times(0.0, float(instants[-1]), rate_hz)
+        return Trajectory(times, self._sample(aligned, instants, times), self.joint_names)
+
+    def _sample(self, aligned: FloatArray, instants: FloatArray, times: FloatArray) -> FloatArray:
+        """Positions at ``times`` of a keytime-aligned motion whose keytimes fall at ``instants`` (s):
+        the timing restored piecewise-linearly, positions interpolated linearly between grid points."""
         index = np.interp(times, instants, self.grid.astype(float))
-        low = np.minimum(index.astype(int), count - 2)
+        low = np.minimum(index.astype(int), self.num_points - 2)
         frac = (index - low)[:, None]
-        positions = (1.0 - frac) * aligned[low] + frac * aligned[low + 1]
-        return Trajectory(times, positions, self.joint_names)
+        return (1.0 - frac) * aligned[low] + frac * aligned[low + 1]
 
     def _example_log_durations(self) -> FloatArray:
         return np.log(np.diff(np.array([self.report.keytimes[i] for i in self.report.kept]), axis=1))
