@@ -26,7 +26,15 @@ Times are medians over repeats (the two sides alternate). BLAS runs single-threa
 only, thesis Table 6 (a G4 under OS X 10.4, ``time`` utility, 1 s resolution): encode 0.65-2.5 s
 real, interpolate 0.03-0.84 s real.
 
-    python benchmarks/adverbs.py [--quick]
+Issue 17 adds two sections. Fit time by alignment: ``Verb.fit`` with ``alignment="matched"`` against
+``alignment="thesis"`` on the thesis' four verbs (the teacher's Appendix A demonstrations); targets:
+at most 2x the thesis alignment, and <= 10 ms for the 6 examples x 6 DOF reach. Smoothness between the
+examples: RMS against the true family at held-out adverbs inside the hull, for the three kernels and both
+modes, on the synthetic families of :mod:`kinesynth.synthesis.families` (``--out DIR`` also writes the
+table as a PNG bar chart); the kernel with the lowest mean is the default of ``Verb.fit`` (the mode: see
+:mod:`kinesynth.synthesis.verbs`).
+
+    python benchmarks/adverbs.py [--quick] [--out DIR]
 """
 
 from __future__ import annotations
@@ -34,10 +42,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import gc
+import itertools
 import statistics
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
@@ -45,7 +55,8 @@ from scipy.interpolate import RBFInterpolator
 import kinesynth as ks
 from kinesynth.errors import KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
-from kinesynth.synthesis.kernels import RadialBasisRegressor
+from kinesynth.synthesis.families import SyntheticFamily
+from kinesynth.synthesis.kernels import KERNELS, MODES, RadialBasisRegressor
 from kinesynth.synthesis.segmentation import ChainKinematics, align, segment
 from kinesynth.synthesis.verbs import Verb
 from kinesynth.trajectory import uniform_times
@@ -56,6 +67,7 @@ SEED = 0
 TARGET_GENERATE_MS = 0.2
 TARGET_FIT_MS = 10.0
 TARGET_RATIO = 5.0
+TARGET_ALIGNMENT_RATIO = 2.0
 
 try:
     from threadpoolctl import threadpool_limits
@@ -282,11 +294,131 @@ def batch(robot: ks.Robot, count: int, repeats: int) -> None:
     print(f"\nmax |ours - peer| over the first 50 motions: {check:.1e} rad")
 
 
+# ----------------------------------------------------------------------------------------------------
+# Alignment: fit time of the matched alignment against the thesis alignment (issue 17)
+# ----------------------------------------------------------------------------------------------------
+def alignment_times(robot: ks.Robot, repeats: int) -> bool:
+    """Median ``Verb.fit`` time (default mode and kernel, NumPoints 1000) with ``alignment="matched"`` and
+    ``alignment="thesis"`` on the thesis' four verbs demonstrated by the simulated teacher (Appendix A)."""
+    teacher = Demonstrator(robot)
+    print(
+        f"\nFit time by alignment (isac_arm, the teacher's Appendix A demonstrations, seed {SEED}, "
+        f"NumPoints {NUM_POINTS}, default mode and kernel), median of {repeats}:\n"
+    )
+    print("| verb | examples | kept matched / thesis | matched (ms) | thesis (ms) | ratio | target |")
+    print("|---|---:|---:|---:|---:|---:|---|")
+    ok = True
+    for name in ("reach", "return", "handshake", "bicep_curl"):
+        adverbs = thesis_adverbs(name, APPENDIX_A[name])
+        examples = teacher.demonstrate(name, adverbs, seed=SEED)
+        options = {"mode": "thesis"} if name == "bicep_curl" else {}  # one kept example: thesis mode
+        matched, thesis = (
+            fit_quiet(examples, adverbs, robot, alignment=a, **options) for a in ("matched", "thesis")
+        )
+        t_matched, t_thesis = median_seconds(
+            [
+                lambda e=examples, a=adverbs, o=options: fit_quiet(e, a, robot, alignment="matched", **o),
+                lambda e=examples, a=adverbs, o=options: fit_quiet(e, a, robot, alignment="thesis", **o),
+            ],
+            repeats,
+        )
+        ratio = t_matched / t_thesis
+        six = len(examples) == 6 and robot.nq == 6
+        met = ratio <= TARGET_ALIGNMENT_RATIO and (not six or t_matched * 1e3 <= TARGET_FIT_MS)
+        ok &= met
+        target = f"<= {TARGET_ALIGNMENT_RATIO:g}x" + (f", <= {TARGET_FIT_MS:g} ms" if six else "")
+        print(
+            f"| {name} | {len(examples)} | {len(matched.report.kept)} / {len(thesis.report.kept)} | "
+            f"{t_matched * 1e3:.2f} | {t_thesis * 1e3:.2f} | {ratio:.2f} | {target}: {'ok' if met else 'MISSED'} |"
+        )
+    return ok
+
+
+# ----------------------------------------------------------------------------------------------------
+# Smoothness between the examples: kernels and modes on synthetic families (issue 17)
+# ----------------------------------------------------------------------------------------------------
+FAMILY_CASES = (
+    ("isac_arm", "reach", 1, 0.6),
+    ("isac_arm", "out_and_back", 2, 0.5),
+    ("ur5", "out_and_back", 5, 0.6),
+    ("panda", "reach", 4, 0.6),
+    ("panda", "out_and_back", 4, 0.4),
+)
+
+
+def held_out_rms(out: Path | None) -> None:
+    """RMS against the family's truth at 12 seeded held-out adverbs inside the hull of a 3 x 3 grid of
+    examples (matched alignment, every example kept), for every kernel and mode; the generated motion
+    is given the truth's duration, so that the figure is the shape's error."""
+    grid = np.array(list(itertools.product([0.0, 0.5, 1.0], [0.0, 0.5, 1.0])))
+    held = np.random.default_rng(SEED).uniform(0.05, 0.95, (12, 2))
+    families = []
+    for name, kind, seed, bump in FAMILY_CASES:
+        robot = ks.load_robot(name)
+        joints = robot.joint_names[:7] if name == "panda" else None
+        family = SyntheticFamily(robot, kind, joint_names=joints, seed=seed, bump=bump)
+        families.append((f"{name} {kind}", robot, family, family.examples(grid, RATE_HZ)))
+    table: dict[tuple[str, str], list[float]] = {}
+    for kernel, mode in itertools.product(KERNELS, MODES):
+        row = []
+        for _, robot, family, examples in families:
+            verb = fit_quiet(examples, grid, robot, kernel=kernel, mode=mode)
+            squares = []
+            for adverbs in held:
+                truth = family.motion(adverbs, RATE_HZ)
+                motion = verb.generate(adverbs, RATE_HZ, duration=truth.duration, project=False)
+                squares.append(np.mean((motion.positions - truth.positions) ** 2))
+            row.append(float(np.sqrt(np.mean(squares))))
+        table[kernel, mode] = row
+    print(
+        "\nRMS (rad) against the true family at 12 held-out adverbs inside the hull (3 x 3 examples, matched "
+        "alignment, NumPoints 1000):\n"
+    )
+    print("| kernel | mode | " + " | ".join(label for label, *_ in families) + " | mean |")
+    print("|---|---|" + "---:|" * (len(families) + 1))
+    for (kernel, mode), row in table.items():
+        print(f"| {kernel} | {mode} | " + " | ".join(f"{v:.4f}" for v in row) + f" | {np.mean(row):.4f} |")
+    best = min(table, key=lambda key: np.mean(table[key]))
+    kernel_means = {k: min(np.mean(table[k, m]) for m in MODES) for k in KERNELS}
+    modes = [float(np.mean(table[best[0], m])) for m in MODES]
+    print(
+        f"\nlowest mean: kernel={best[0]!r}, mode={best[1]!r}; best mean per kernel: "
+        + ", ".join(f"{k} {v:.4f}" for k, v in kernel_means.items())
+        + f"; {best[0]}'s two modes differ by {abs(modes[0] - modes[1]) / min(modes):.0%}. Verb.fit's default "
+        "is thin_plate in augmented mode (the well-posed form of a conditionally positive definite kernel): "
+        "see kinesynth.synthesis.verbs"
+    )
+    if out is not None:
+        plot_held_out(table, [label for label, *_ in families], out / "adverbs_held_out_rms.png")
+
+
+def plot_held_out(table: dict[tuple[str, str], list[float]], labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(9, 4))
+    width = 0.8 / len(table)
+    for k, ((kernel, mode), row) in enumerate(table.items()):
+        axes.bar(np.arange(len(labels)) + k * width, row, width, label=f"{kernel}, {mode}")
+    axes.set_xticks(np.arange(len(labels)) + 0.4 - width / 2, labels, rotation=15)
+    axes.set_ylabel("held-out RMS (rad)")
+    axes.set_title("Verb between its examples: RMS against the true family, by kernel and mode")
+    axes.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    print(f"plot: {path}")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description="Verb fit / generate against a per-time-index RBFInterpolator loop"
     )
     parser.add_argument("--quick", action="store_true", help="fewer repeats, 1,000 batch points")
+    parser.add_argument("--out", type=Path, default=None, help="folder for the held-out RMS plot (PNG)")
     args = parser.parse_args(argv)
     repeats = 5 if args.quick else 21
     limits = threadpool_limits(1) if threadpool_limits is not None else contextlib.nullcontext()
@@ -316,6 +448,12 @@ def main(argv: Sequence[str] | None = None) -> None:
             f"{TARGET_RATIO:g}x faster than the peer: {'met' if all(results) else 'MISSED'}"
         )
         batch(isac, 1000 if args.quick else 10_000, 3 if args.quick else 5)
+        aligned = alignment_times(isac, repeats)
+        print(
+            f"\ntargets (alignment): matched <= {TARGET_ALIGNMENT_RATIO:g}x thesis on the thesis verbs, <= "
+            f"{TARGET_FIT_MS:g} ms for 6 examples x 6 DOF: {'met' if aligned else 'MISSED'}"
+        )
+        held_out_rms(args.out)
         print(
             "\nContext only, thesis Table 6 (G4, OS X 10.4, `time`, +-1 s resolution), real time: encode "
             "reaching 0.883 s, handshake 2.486 s, return 0.65 s, bicep curl 1.023 s; interpolate 0.528, "

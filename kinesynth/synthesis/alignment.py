@@ -106,28 +106,33 @@ def _reference(peaks: Sequence[Peaks], group: list[int]) -> int:
 def match_peaks(reference: Peaks, example: Peaks) -> tuple[list[tuple[int, int]], list[int], list[int]]:
     """Order-preserving matching of interior maxima: (pairs (reference k, example k)), unmatched
     reference maxima, unmatched example maxima. Minimises the summed phase differences of the pairs plus
-    the relative prominences left unmatched; pairs differ by at most ``MAX_PHASE_SHIFT`` in phase."""
-    r, p = reference.phases, example.phases
-    a, b = reference.prominences, example.prominences
+    the relative prominences left unmatched; pairs differ by at most ``MAX_PHASE_SHIFT`` in phase.
+
+    Edit-distance dynamic programming over the two short sequences (a few maxima each), in plain floats."""
+    r, p = reference.phases.tolist(), example.phases.tolist()
+    a, b = reference.prominences.tolist(), example.prominences.tolist()
     m, n = len(r), len(p)
-    cost = np.zeros((m + 1, n + 1))
-    cost[1:, 0] = np.cumsum(a)
-    cost[0, 1:] = np.cumsum(b)
+    cost = [[0.0] * (n + 1) for _ in range(m + 1)]
+    step = [["example"] * (n + 1) for _ in range(m + 1)]  # the move that reached each cell
+    for i in range(1, m + 1):
+        cost[i][0], step[i][0] = cost[i - 1][0] + a[i - 1], "reference"
+    for j in range(1, n + 1):
+        cost[0][j] = cost[0][j - 1] + b[j - 1]
     for i in range(1, m + 1):
         for j in range(1, n + 1):
             shift = abs(r[i - 1] - p[j - 1])
-            pair = cost[i - 1, j - 1] + shift if shift <= MAX_PHASE_SHIFT else np.inf
-            cost[i, j] = min(pair, cost[i - 1, j] + a[i - 1], cost[i, j - 1] + b[j - 1])
+            options = [(cost[i - 1][j] + a[i - 1], "reference"), (cost[i][j - 1] + b[j - 1], "example")]
+            if shift <= MAX_PHASE_SHIFT:
+                options.insert(0, (cost[i - 1][j - 1] + shift, "pair"))
+            cost[i][j], step[i][j] = min(options, key=lambda option: option[0])
     pairs, lone_reference, lone_example = [], [], []
     i, j = m, n
     while i > 0 or j > 0:
-        shift = abs(r[i - 1] - p[j - 1]) if i > 0 and j > 0 else np.inf
-        if shift <= MAX_PHASE_SHIFT and np.isclose(
-            cost[i, j], cost[i - 1, j - 1] + shift, rtol=0, atol=1e-12
-        ):
+        move = step[i][j]
+        if move == "pair":
             pairs.append((i - 1, j - 1))
             i, j = i - 1, j - 1
-        elif i > 0 and np.isclose(cost[i, j], cost[i - 1, j] + a[i - 1], rtol=0, atol=1e-12):
+        elif move == "reference":
             lone_reference.append(i - 1)
             i -= 1
         else:

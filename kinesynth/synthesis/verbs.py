@@ -5,10 +5,12 @@ parameterise the motion: a target's range, elevation and azimuth...). ``Verb.fit
 ``verb.generate(adverbs)`` makes a new motion of that kind for any adverb values.
 
 Encoding (``Verb.fit``)
-    1. Segmentation and selection (:mod:`kinesynth.synthesis.segmentation`): keytimes from the
-       kinematic centroid computed by forward kinematics on ``robot``; the largest group of
-       examples with the same number of keytimes is kept, every other example is reported in
-       ``verb.report`` with the reason.
+    1. Segmentation and keytime correspondence (:mod:`kinesynth.synthesis.segmentation`,
+       :mod:`kinesynth.synthesis.alignment`): keytimes from the kinematic centroid computed by forward
+       kinematics on ``robot``. ``alignment="matched"`` (default) matches the centroid maxima across
+       the examples and keeps every example that can be registered (a spurious maximum is left out of
+       the keytime set); ``alignment="thesis"`` keeps the largest group of examples with the same
+       number of keytimes. Every example left out is reported in ``verb.report`` with the reason.
     2. Alignment: each kept example is resampled piecewise-linearly so its keytimes land on the
        indices of eq. (1); ``num_points`` is the thesis' NumPoints.
     3. Per time index ``tt`` the aligned postures of the E kept examples form ``B[tt]`` (E x NumDOF).
@@ -26,9 +28,25 @@ Generation (``verb.generate``)
     ``KinesynthWarning`` that says how far outside they are. With ``project=True`` the motion is made
     feasible (joint limits, collisions) by the trajectory projection of :mod:`kinesynth.solvers`.
 
+Self-check (``verb.report``)
+    After fitting, the verb is evaluated at every example's adverbs, kept or dropped, and compared with
+    that example at its own sample times: ``report.example_rms``, ``example_max_error`` and
+    ``duration_error``; a ``KinesynthWarning`` names every example whose RMS exceeds ``tolerance``.
+
 Adverb scaling and kernels: see :mod:`kinesynth.synthesis.kernels` (``scale=``, ``kernel=``,
-``width=``, ``smoothing=``). With fewer examples than adverbs + 1 the thesis mode takes the
-minimum-norm least-squares solution; centring makes it the examples' mean motion.
+``width=``, ``smoothing=``). With fewer examples than adverbs + 1 the minimum-norm solution is taken;
+centring makes it the examples' mean motion.
+
+Defaults ``kernel="thin_plate"``, ``mode="augmented"``, chosen by the RMS against the true motion at
+held-out adverbs inside the hull (``benchmarks/adverbs.py``): on five synthetic families
+(:mod:`kinesynth.synthesis.families`, three robots, every example kept) the thin plate's RMS is about half
+the Gaussian's and the B-spline's in either mode (0.0025-0.0026 rad mean against 0.0050-0.0055), and in
+leave-one-out on a 27-reach design of the simulated teacher it is lower too (0.008 rad mean inside the
+hull against 0.012 for the thesis' Gaussian). Its two modes are within 5 % of each other there; the
+augmented one is taken because it is the well-posed form for the thin plate, which is only conditionally
+positive definite: in the thesis' two steps its D has a zero diagonal and zero entries at unit distance,
+so D can be singular (three equally spaced examples of one adverb). The thesis' own combination
+(``mode="thesis", kernel="gaussian"``) reproduces its tables.
 
 Files: :meth:`Verb.save` and :meth:`Verb.load` use :mod:`kinesynth.synthesis.verb_file`.
 """
