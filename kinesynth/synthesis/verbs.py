@@ -549,10 +549,10 @@ class Verb:
             robot=robot,
             robot_name=None if robot is None else robot.name,
         )
-        verb._check_examples(trajs)
+        verb._self_check(trajs)
         return verb
 
-    def _check_examples(self, trajs: list[Trajectory]) -> None:
+    def _self_check(self, trajs: list[Trajectory]) -> None:
         """Evaluate the verb at every example's adverbs (kept or dropped), record the figures in the
         report, and warn about every example not reproduced within the report's tolerance."""
         rows = self._rows(self.adverbs)
