@@ -44,7 +44,6 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import RBFInterpolator
 from scipy.spatial.distance import cdist
 from sklearn.base import BaseEstimator, RegressorMixin
 
@@ -71,7 +70,6 @@ MODES = ("thesis", "augmented")
 SCALES = ("range", "none")
 #: condition number above which a kernel system is solved by the pseudo-inverse (with a warning)
 MAX_CONDITION = 1e12
-_SCIPY_KERNELS = {"gaussian": "gaussian", "thin_plate": "thin_plate_spline"}
 
 
 class NotFittedError(KinesynthError):
@@ -275,57 +273,14 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
         count, dims = points.shape
         poly = np.hstack([np.ones((count, 1)), points])
         determined = np.linalg.matrix_rank(poly) == dims + 1
-        if determined and kernel in _SCIPY_KERNELS:
-            # RBFInterpolator is linear in its data: fitted on the identity (the cardinal functions, E
-            # right-hand sides) its coefficients times the data are those of a fit on the data, without a
-            # LAPACK solve over thousands of right-hand sides.
-            epsilon = 1.0 / widths[0] if kernel == "gaussian" else 1.0
-            cardinal = RBFInterpolator(
-                points,
-                np.eye(count),
-                kernel=_SCIPY_KERNELS[kernel],
-                epsilon=epsilon,
-                degree=1,
-                smoothing=smoothing,
-            )
-            weights = cls._from_scipy(cardinal, count, dims)
-            if weights is not None:
-                probe = np.vstack([points, points.mean(axis=0) + 0.37 * np.ptp(points, axis=0) + 0.1])
-                ours = features(kernel, probe, points, widths) @ weights
-                if np.allclose(ours, cardinal(probe), rtol=0.0, atol=1e-9):
-                    return weights @ outputs
-        # the B-spline kernel (not in SciPy), SciPy's internals changed, or a polynomial the inputs do not
-        # determine (fewer than d + 1 affinely independent samples): the same augmented system, its
-        # minimum-norm solution in the last case (as eq. 6 takes for the thesis mode's linear part)
+        # the augmented system of eq. (3) for every output at once; its minimum-norm solution when the
+        # inputs do not determine the polynomial (fewer than d + 1 affinely independent samples), as
+        # eq. (6) takes for the thesis mode's linear part
         gram = kernel_values(kernel, cdist(points, points), widths) + smoothing * np.eye(count)
         system = np.block([[gram, poly], [poly.T, np.zeros((dims + 1, dims + 1))]])
         rhs = np.vstack([outputs, np.zeros((dims + 1, outputs.shape[1]))])
         solution = solve_small(system, rhs, "augmented RBF") if determined else np.linalg.pinv(system) @ rhs
         return np.vstack([solution[count:], solution[:count]])
-
-    @staticmethod
-    def _from_scipy(interpolator: RBFInterpolator, count: int, dims: int) -> FloatArray | None:
-        """Our [linear; radial] coefficients from a fitted ``RBFInterpolator`` (degree 1), or None when
-        SciPy's attributes are not the expected ones (the caller then solves the system itself)."""
-        try:
-            coeffs = np.asarray(interpolator._coeffs, dtype=float)
-            shift = np.asarray(interpolator._shift, dtype=float)
-            scale = np.asarray(interpolator._scale, dtype=float)
-            powers = np.asarray(interpolator.powers)
-        except AttributeError:
-            return None
-        if coeffs.shape[0] != count + dims + 1 or powers.shape != (dims + 1, dims):
-            return None
-        radial, poly = coeffs[:count], coeffs[count:]
-        linear = np.zeros((dims + 1, coeffs.shape[1]))
-        for row, power in zip(poly, powers, strict=True):
-            if power.sum() == 0:
-                linear[0] += row
-            else:  # (z_k - shift_k) / scale_k
-                k = int(np.flatnonzero(power)[0])
-                linear[1 + k] += row / scale[k]
-                linear[0] -= row * shift[k] / scale[k]
-        return np.vstack([linear, radial])
 
     # -------------------------------------------------------------------------------- restore
     @classmethod
