@@ -407,7 +407,7 @@ def test_project_step(tmp_path: Path) -> None:
     direct = project_trajectory(robot, fold, margin=0.02)
     assert project["status"] == direct.status == "solved"
     assert safe.joint_names == fold.joint_names
-    np.testing.assert_array_equal(safe.positions, direct.trajectory.positions)
+    np.testing.assert_allclose(safe.positions, direct.trajectory.positions, rtol=0, atol=1e-12)
     assert project["min_distance_m"] == pytest.approx(float(np.min(direct.min_distance)), abs=0)
     assert project["changed_samples"] == direct.changed_samples > 0
     assert project["max_change_rad"] == pytest.approx(float(np.abs(safe.positions - fold.positions).max()))

@@ -22,7 +22,7 @@ from kinesynth.robots import Robot
 from kinesynth.scenario import plots
 from kinesynth.scenario.checking import CheckContext, Product
 from kinesynth.scenario.spec import FiniteFloat, Name, NamedSpec, NonNegativeFloat, Spec, check_output
-from kinesynth.scenario.state import RunState
+from kinesynth.scenario.state import RunState, is_prismatic
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.touch import TouchEdit, TouchEditor, TouchInterpreter
 
@@ -178,9 +178,13 @@ def run(state: RunState, spec: TouchEditSpec) -> dict[str, Any]:
         change = np.abs(after.at(times) - before.at(times)).max(axis=0)
         joints = [robot.joint_names[j] for j in np.flatnonzero(change > 1e-9)] or robot.joint_names[:1]
         title = f"{state.title} ({robot.name}): keyframes of {source!r} before and after the touches"
-        scale = {j: state.joint_scale(j) for j in joints}
+        scale = {j: plots.joint_scale(is_prismatic(robot, j)) for j in joints}
+        limits = {
+            j: (float(robot.lower[robot.joint_index(j)]), float(robot.upper[robot.joint_index(j)]))
+            for j in joints
+        }
         curves = [("before", before.to_trajectory()), ("after", after.to_trajectory())]
-        figure = plots.joints_figure(curves, joints, title, scale)
+        figure = plots.joints_figure(curves, joints, title, scale, limits=limits)
         state.write(relative, lambda path: plots.save_png(figure, path))
         detail["file"] = relative
     return detail
