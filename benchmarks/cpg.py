@@ -4,7 +4,8 @@
    10 s), and the same states from SciPy's ``solve_ivp`` (DOP853, rtol 1e-8) as the reference, its
    effective steps per second (output samples per second of wall time) beside it.
 2. Physics: evaluations per second of the crawling objective on g1 (3 s horizon after 0.5 s settling,
-   2 ms steps), without and with the cycle projection (``project_cycle``) before the physics.
+   2 ms steps), without and with the cycle projection (``project_cycle``) before the physics, over
+   distinct gaits (the objective's cycle cache never serves them), with the seconds of each part.
 3. Tuning: the crawling speed of the untuned gait, after klinokinesis (η 0.5, step 0.08 in the unit box),
    and after CMA-ES (``cma``, σ0 0.1 in the unit box, bounds [0, 1], population of its default size) on the
    same evaluation budget from the same start, per seed; the objective with projection, as the slides'
@@ -12,9 +13,8 @@
 
 Writes ``cpg_states.png`` (oscillator outputs and phase differences of the best gait's network),
 ``cpg_tuning.png`` (best-so-far speed over evaluations, both tuners, every seed) and ``crawling.html``
-(the best gait's simulated joint states on the animation page; the page holds the base at the robot's
-standing pose, so it shows the limbs' motion, not the travel) into ``--out`` (default: a ``cpg`` folder
-beside this script's ``results``).
+(the best gait's simulated joint states and base poses on the animation page: the robot travels) into
+``--out`` (default: a ``cpg`` folder beside this script's ``results``).
 
     python benchmarks/cpg.py [--quick] [--out DIR]
 """
@@ -36,6 +36,7 @@ import numpy as np
 
 import kinesynth as ks
 from kinesynth.scenario.animation import animation_page, write_animation
+from kinesynth.synthesis.cpg import project_cycle
 from kinesynth.synthesis.crawling import CrawlingObjective, Tuning, tune_gait
 
 OSCILLATORS = 30
@@ -54,14 +55,33 @@ def oscillator_rates(repeats: int) -> tuple[float, float]:
     return statistics.median(rk4), statistics.median(reference)
 
 
-def evaluation_rate(objective: CrawlingObjective, repeats: int) -> float:
-    p = objective.gait.initial_parameters()
-    times = []
-    for _ in range(repeats):
+def distinct_parameters(objective: CrawlingObjective, count: int, seed: int) -> list[np.ndarray]:
+    """``count`` gaits near the untuned one (a 0.03 step in the unit box each), all different, so that
+    no evaluation is served by the objective's cycle cache."""
+    rng = np.random.default_rng(seed)
+    z0 = objective.gait.to_unit(objective.gait.initial_parameters())
+    return [objective.gait.from_unit(z0 + 0.03 * rng.standard_normal(z0.shape)) for _ in range(count)]
+
+
+def evaluation_rate(objective: CrawlingObjective, repeats: int) -> tuple[float, dict[str, float]]:
+    """Evaluations per second (median over ``repeats`` distinct gaits) and the median seconds of each
+    part: the CPG's limit cycle, its projection (``project_cycle``; 0 without), the physics."""
+    parts: dict[str, list[float]] = {"cycle": [], "projection": [], "physics": [], "total": []}
+    for p in distinct_parameters(objective, repeats, seed=len(objective.cycles)):
         start = time.perf_counter()
-        objective(p)
-        times.append(time.perf_counter() - start)
-    return 1.0 / statistics.median(times)
+        cycle = objective.gait.cycle(p)
+        parts["cycle"].append(time.perf_counter() - start)
+        mark = time.perf_counter()
+        if objective.project:
+            cycle = project_cycle(objective.gait.robot, cycle, objective.gait.margin).trajectory
+        parts["projection"].append(time.perf_counter() - mark)
+        mark = time.perf_counter()
+        targets, first = objective.targets(cycle)
+        objective.simulation.run(targets, first, record_every=10**9)
+        parts["physics"].append(time.perf_counter() - mark)
+        parts["total"].append(time.perf_counter() - start)
+    medians = {name: statistics.median(values) for name, values in parts.items()}
+    return 1.0 / medians["total"], medians
 
 
 def cma_tune(objective: CrawlingObjective, budget: int, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
@@ -131,12 +151,28 @@ def main(argv: Sequence[str] | None = None) -> None:
     robot = ks.load_robot("g1")
     raw = CrawlingObjective(robot, project=False)
     projected = CrawlingObjective(robot, project=True)
-    raw_rate, projected_rate = evaluation_rate(raw, repeats), evaluation_rate(projected, repeats)
-    print(f"## crawling objective, g1, {raw.horizon:g} s horizon (median of {repeats})\n")
-    print("| objective | evaluations/s | simulated s per wall s |\n|---|---|---|")
+    (raw_rate, raw_parts), (projected_rate, parts) = (
+        evaluation_rate(raw, repeats),
+        evaluation_rate(projected, repeats),
+    )
+    steps = round((raw.horizon + raw.settle) / raw.simulation.timestep)
+    print(f"## crawling objective, g1, {raw.horizon:g} s horizon after {raw.settle:g} s settling, "
+          f"{steps} MuJoCo steps of {raw.simulation.timestep * 1e3:g} ms (median of {repeats} distinct gaits)\n")  # fmt: skip
+    print("| objective | evaluations/s | simulated s per wall s | cycle (s) | projection (s) | physics (s) |")
+    print("|---|---|---|---|---|---|")
     simulated = raw.horizon + raw.settle
-    print(f"| physics only | {raw_rate:.2f} | {raw_rate * simulated:.2f} |")
-    print(f"| projection + physics | {projected_rate:.2f} | {projected_rate * simulated:.2f} |\n")
+    for name, rate, times in (
+        ("physics only", raw_rate, raw_parts),
+        ("projection + physics", projected_rate, parts),
+    ):
+        print(f"| {name} | {rate:.2f} | {rate * simulated:.2f} | {times['cycle']:.3f} | "
+              f"{times['projection']:.3f} | {times['physics']:.3f} |")  # fmt: skip
+    print(f"\nMuJoCo steps per second of wall time: {steps / parts['physics']:,.0f}\n")
+    untuned = projected.gait.initial_parameters()
+    change = projected.gait.projected_cycle(untuned)
+    moved = np.abs(change.trajectory.positions - projected.gait.cycle(untuned).positions).max()
+    print(f"untuned gait: raw {raw(untuned):.4f} m/s, projected {projected(untuned):.4f} m/s; projection passes "
+          f"{change.passes}, largest joint change {moved:.4f} rad, active pairs {list(change.active_pairs)}\n")  # fmt: skip
 
     klino, peer, peer_best = [], [], []
     for seed in range(seeds):
@@ -154,12 +190,18 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"| median | {initial:.4f} | {k_med:.4f} | {c_med:.4f} | {k_med - c_med:+.4f} |\n")
 
     best = max(klino, key=lambda t: t.speed)
+    chosen = projected.gait.projected_cycle(best.parameters)
+    moved = np.abs(chosen.trajectory.positions - projected.gait.cycle(best.parameters).positions).max()
+    print(f"best klinokinesis gait: projection passes {chosen.passes}, largest joint change {moved:.4f} rad, "
+          f"active pairs {list(chosen.active_pairs)}\n")  # fmt: skip
     plot_tuning(args.out / "cpg_tuning.png", klino, peer)
     plot_states(args.out / "cpg_states.png", projected, best.parameters)
     rollout = projected.rollout(best.parameters, record_every=10)
     traj = ks.Trajectory(rollout.times, rollout.joints, robot.joint_names)
-    page = animation_page(robot, traj, geometry="collision", title="g1 crawling (klinokinesis-tuned CPG)",
-                          caption=f"forward speed {best.speed:.3f} m/s; limbs only, base not moving on the page")  # fmt: skip
+    travel = float((rollout.base[-1, :3] - rollout.base[rollout.start, :3]) @ projected.simulation.forward)
+    page = animation_page(robot, traj, geometry="collision", base=rollout.base,
+                          title="g1 crawling (klinokinesis-tuned CPG)",
+                          caption=f"forward speed {best.speed:.3f} m/s; {travel:.2f} m over the {projected.horizon:g} s horizon")  # fmt: skip
     write_animation(args.out / "crawling.html", page)
     print(f"plots and animation page written to {args.out}")
 

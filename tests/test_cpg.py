@@ -7,6 +7,7 @@ import pytest
 
 import kinesynth as ks
 from kinesynth.synthesis.cpg import STRUCTURES, coupling_matrix, project_cycle, wrap
+from kinesynth.synthesis.crawling import PRESETS, CrawlingGait
 
 
 def test_single_oscillator_reaches_its_limit_cycle() -> None:
@@ -195,3 +196,19 @@ def test_project_cycle_refuses_an_open_cycle() -> None:
     positions[-1, robot.joint_index("left_shoulder_roll_joint")] += 0.1
     with pytest.raises(ks.InvalidInputError, match="closed cycle"):
         project_cycle(robot, ks.Trajectory(traj.times, positions, traj.joint_names))
+
+
+def test_feasible_cycle_comes_back_unchanged_without_a_qp() -> None:
+    """A cycle inside the limits and margins is its own closest feasible cycle: the projection of the
+    same cycle changes nothing either, so skipping the QP changes no result."""
+    robot = ks.load_robot("g1")
+    gait = CrawlingGait(robot, PRESETS["g1"])
+    traj = gait.cycle(gait.initial_parameters())  # the untuned crawl: clear of every margin
+    result = project_cycle(robot, traj, 0.01)
+    assert result.passes == 0 and result.projection is None and result.active_pairs == ()
+    assert np.array_equal(result.trajectory.positions, traj.positions)
+    qp = ks.project_trajectory(robot, traj, 0.01)
+    assert np.abs(qp.trajectory.positions - traj.positions).max() < 1e-6
+    exact = [robot.collision_distances(q).distance.min() for q in traj.positions]
+    assert np.all(result.min_distance <= np.array(exact) + 1e-9)  # exact, or a lower bound
+    assert np.allclose(result.min_distance, exact, atol=1e-9) or np.all(result.min_distance >= 0.011)

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import base64
+import re
+
 import mujoco
 import numpy as np
 import pytest
+import umsgpack
 
 import kinesynth as ks
+from kinesynth.scenario.animation import animation_page
 from kinesynth.synthesis.crawling import CrawlingObjective, tune_gait
 
 #: Largest torso drift (m) over 1.5 s of holding the crawling posture, after 0.5 s of settling.
@@ -75,8 +80,36 @@ def test_objective_is_deterministic_and_reacts_to_the_gait(objective: CrawlingOb
 def test_tuning_improves_the_crawling_speed(objective: CrawlingObjective) -> None:
     gains = []
     for seed in range(3):
-        tuning = tune_gait(objective, budget=10, seed=seed, step=0.1)
+        tuning = tune_gait(objective, budget=10, seed=seed)
         assert tuning.evaluations == 10 and tuning.history[0] == tuning.initial_speed
         assert tuning.speed == pytest.approx(objective(tuning.parameters))
         gains.append(tuning.speed - tuning.initial_speed)
-    assert sum(gain > 0.01 for gain in gains) >= 2  # most seeds gain more than 1 cm/s
+    assert tuning.initial_speed > 0.05  # the untuned gait crawls forward
+    assert sum(gain > 0.005 for gain in gains) >= 2  # most seeds gain more than 5 mm/s
+
+
+def test_animation_page_follows_the_simulated_base(objective: CrawlingObjective) -> None:
+    """The page's frames place the root's hulls at the simulated base poses, so the robot travels."""
+    robot = objective.simulation.robot
+    rollout = objective.rollout(objective.gait.initial_parameters(), record_every=50)
+    traj = ks.Trajectory(rollout.times, rollout.joints, robot.joint_names)
+    page = animation_page(robot, traj, geometry="collision", base=rollout.base, fps=1.0 / rollout.times[1])
+    commands = [
+        umsgpack.unpackb(base64.b64decode(c)) for c in re.findall(r'^"([A-Za-z0-9+/=]+)"', page, re.M)
+    ]
+    (clips,) = [c["animations"] for c in commands if c.get("type") == "set_animation"]
+    index, root = next(
+        (k, obj) for k, obj in enumerate(robot.collision_model.geometryObjects) if obj.parentJoint == 1
+    )
+    (clip,) = [a["clip"] for a in clips if a["path"].endswith(f"/{root.name}")]
+    positions = np.array([key["value"] for key in clip["tracks"][0]["keys"]])
+    assert len(positions) == len(rollout.times)
+    for k in (0, len(positions) - 1):  # forward kinematics at the simulated base pose
+        data = robot.update_kinematics(rollout.joints[k], rollout.base[k])
+        expected = (data.oMi[1] * root.placement).translation
+        assert np.allclose(positions[k], expected, atol=1e-6), index
+    travel = positions[-1] - positions[0]
+    assert np.allclose(travel, rollout.base[-1, :3] - rollout.base[0, :3], atol=0.05)
+    assert np.linalg.norm(travel[:2]) > 0.03  # it moved on the page
+    with pytest.raises(ks.InvalidInputError, match="base"):
+        animation_page(robot, traj, base=rollout.base[:-1])

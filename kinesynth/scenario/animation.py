@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from kinesynth.errors import KinesynthError
+from kinesynth.errors import InvalidInputError, KinesynthError
 from kinesynth.io import atomic_write
 from kinesynth.robots import Robot
 from kinesynth.trajectory import Trajectory
@@ -83,19 +83,42 @@ def _visual_model(robot: Robot) -> pin.GeometryModel:
 
 
 def _frames(
-    robot: Robot, traj: Trajectory, fps: float, fill: np.ndarray
+    robot: Robot, traj: Trajectory, fps: float, fill: np.ndarray, base: np.ndarray | None = None
 ) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Times at ``fps`` over the trajectory and the full configuration at each."""
+    """Times at ``fps`` over the trajectory and the full configuration at each (the base at the
+    trajectory's per-sample ``base`` poses, interpolated, when given)."""
     count = max(math.floor(traj.duration * fps + 1e-9) + 1, 1)
     times = traj.start_time + np.arange(count) / fps
     positions = traj.at(times) if traj.n_samples > 1 else np.repeat(traj.positions, count, axis=0)
+    poses = [None] * count if base is None else _base_poses(robot, traj, base, times)
     columns = [robot.joint_index(name) for name in traj.joint_names]
     out = []
-    for row in positions:
+    for row, pose in zip(positions, poses, strict=True):
         q = fill.copy()
         q[columns] = row
-        out.append(robot.to_configuration(np.clip(q, robot.lower, robot.upper)))
+        out.append(robot.to_configuration(np.clip(q, robot.lower, robot.upper), pose))
     return times, out
+
+
+def _base_poses(robot: Robot, traj: Trajectory, base: np.ndarray, times: np.ndarray) -> list[np.ndarray]:
+    """Base poses (x, y, z, qx, qy, qz, qw) at ``times``: positions interpolated linearly, orientations
+    by normalised linear interpolation of the quaternions (sign-aligned to their predecessor)."""
+    pose = np.asarray(base, dtype=float)
+    if not robot.has_floating_base:
+        raise InvalidInputError(f"robot {robot.name!r} has a fixed base; base must be None")
+    if pose.shape != (traj.n_samples, 7) or not np.all(np.isfinite(pose)):
+        raise InvalidInputError(
+            f"base must be one finite pose (x, y, z, qx, qy, qz, qw) per trajectory sample, shape "
+            f"({traj.n_samples}, 7); got shape {pose.shape}"
+        )
+    quat = pose[:, 3:].copy()
+    for k in range(1, len(quat)):
+        if quat[k] @ quat[k - 1] < 0:
+            quat[k] = -quat[k]
+    columns = np.column_stack([pose[:, :3], quat])
+    rows = np.column_stack([np.interp(times, traj.times, columns[:, i]) for i in range(7)])
+    rows[:, 3:] /= np.linalg.norm(rows[:, 3:], axis=1, keepdims=True)
+    return list(rows)
 
 
 def _placements(
@@ -142,6 +165,7 @@ def animation_page(
     fps: float = 30.0,
     geometry: str = "visual",
     fill: np.ndarray | None = None,
+    base: np.ndarray | None = None,
     repeat: bool = True,
     title: str = "",
     caption: str = "",
@@ -150,7 +174,10 @@ def animation_page(
     """The HTML text of an animation page of ``traj`` on ``robot``.
 
     ``fill``: the posture of the joints ``traj`` does not name (default: the robot's neutral posture);
-    ``geometry``: ``"visual"`` (the URDF's visual meshes) or ``"collision"`` (the convex hulls).
+    ``geometry``: ``"visual"`` (the URDF's visual meshes) or ``"collision"`` (the convex hulls);
+    ``base``: optional (T, 7) poses (x, y, z, qx, qy, qz, qw) of a floating base, one per trajectory
+    sample (for example simulated ones), so that the robot travels on the page; default: the base at
+    the robot's standing pose.
     """
     import meshcat
     import meshcat.transformations as tf
@@ -159,7 +186,7 @@ def animation_page(
 
     model = _visual_model(robot) if geometry == "visual" else robot.collision_model
     fill = robot.posture("neutral") if fill is None else np.asarray(fill, dtype=float)
-    _times, configurations = _frames(robot, traj, fps, fill)
+    _times, configurations = _frames(robot, traj, fps, fill, base)
     frames = _placements(robot, model, configurations)
     centre, size = _bounds(model, frames)
 

@@ -300,24 +300,29 @@ class HopfNetwork:
         return self.reference(times, x, y, check_positive(rtol, "rtol"), check_positive(atol, "atol"))
 
     def rk4(self, times: FloatArray, x: FloatArray, y: FloatArray) -> CPGStates:
-        """Classical RK4 on the stacked state s = [x, y]: ṡ = A s + γ(μ − r²) s, A the linear part."""
+        """Classical RK4 on the stacked state s = [x, y]: ṡ = A s + (γμ − G (s ∘ s)) ∘ s, A the linear part
+        and G the (2n, 2n) matrix summing γ(xᵢ² + yᵢ²) into both halves, so that one rate evaluation is
+        six array operations whatever n (the integration is bound by the per-step interpreter cost)."""
         n = self.n
         A = np.block([[self.Wx, -np.diag(self.omega) + self.Wy], [np.diag(self.omega) + self.Vx, self.Vy]])
-        At, gamma, mu = A.T.copy(), self.gamma, np.concatenate([self.mu, self.mu])
+        At = A.T.copy()
+        pair = np.vstack([np.eye(n), np.eye(n)])
+        G = self.gamma * np.hstack([pair, pair])
+        gmu = self.gamma * np.concatenate([self.mu, self.mu])
 
         def rate(s: FloatArray) -> FloatArray:
-            r2 = s[:n] * s[:n] + s[n:] * s[n:]
-            return s @ At + gamma * (mu - np.concatenate([r2, r2])) * s
+            return s @ At + (gmu - (s * s) @ G) * s
 
         out = np.empty((len(times), 2 * n))
         out[0] = s = np.concatenate([x, y])
-        dt = times[1] - times[0] if len(times) > 1 else 0.0
+        h = times[1] - times[0] if len(times) > 1 else 0.0
+        half, sixth = 0.5 * h, h / 6.0
         for k in range(1, len(times)):
             k1 = rate(s)
-            k2 = rate(s + 0.5 * dt * k1)
-            k3 = rate(s + 0.5 * dt * k2)
-            k4 = rate(s + dt * k3)
-            s = s + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k2 = rate(s + half * k1)
+            k3 = rate(s + half * k2)
+            k4 = rate(s + h * k3)
+            s = s + sixth * (k1 + k4 + 2.0 * (k2 + k3))
             out[k] = s
         return CPGStates(times, out[:, :n].copy(), out[:, n:].copy())
 
@@ -367,14 +372,16 @@ class PeriodicProjection:
 
     ``trajectory``: the N + 1 samples of one period, the last exactly equal to the first, sample k at the
     same phase as the input's sample k; ``projection``: the last pass's ``TrajectoryResult`` (its samples
-    start at input sample ``seam``); ``passes``: how many projections it took; ``active_pairs``: the
+    start at input sample ``seam``), None when the input was feasible already (within the joint limits and
+    every pair at least its margin away on every sample: the closest feasible cycle is then the input
+    itself, and no QP is solved); ``passes``: how many projections it took (0 for a feasible input); ``active_pairs``: the
     collision pairs whose rows bind in any pass (link names ``a|b``); ``min_distance`` (N + 1,):
     each sample's smallest pair distance (m; exact, or a proven lower bound where the projection screened a
     sample); ``closure_error``: max |q_N − q_0| of the projection before the tie (0 when it closed alone).
     """
 
     trajectory: Trajectory
-    projection: TrajectoryResult
+    projection: TrajectoryResult | None
     seam: int
     passes: int
     active_pairs: tuple[str, ...]
@@ -382,14 +389,18 @@ class PeriodicProjection:
     closure_error: float
 
 
-def violating_samples(robot: Robot, cycle: FloatArray, margin: float) -> FloatArray:
-    """Per sample of the (clipped) cycle, how far the worst pair is inside its margin (0 when clear)."""
+def violating_samples(robot: Robot, cycle: FloatArray, margin: float) -> tuple[FloatArray, FloatArray]:
+    """Per sample of the (clipped) cycle, how far the worst pair is inside its margin (0 when clear), and
+    its smallest pair distance (m; exact below the largest margin plus 1 mm, a proven lower bound above)."""
     required = robot.pair_margins(margin) - DISTANCE_TOLERANCE
-    out = np.zeros(len(cycle))
+    screen = float(required.max(initial=0.0)) + 1e-3
+    violation, nearest = np.zeros(len(cycle)), np.full(len(cycle), np.inf)
+    distances = None
     for k, q in enumerate(np.clip(cycle, robot.lower, robot.upper)):
-        distances = robot.collision_distances(q, max_distance=float(required.max(initial=0.0)) + 1e-3)
-        out[k] = max(float(np.max(required - distances.distance, initial=0.0)), 0.0)
-    return out
+        distances = robot.collision_distances(q, max_distance=screen, reference=distances)
+        violation[k] = max(float(np.max(required - distances.distance, initial=0.0)), 0.0)
+        nearest[k] = float(np.min(distances.distance, initial=np.inf))
+    return violation, nearest
 
 
 def quietest(violation: FloatArray) -> int:
@@ -417,7 +428,9 @@ def project_cycle(
 
     The cycle (samples 0..N−1; sample N must equal sample 0 within ``CLOSURE_TOLERANCE``) is cut at its
     quietest sample, the one farthest in phase from any sample closer than the margin, and projected from
-    there with ``project_trajectory`` (closing sample tied to the first). The projection only corrects
+    there with ``project_trajectory`` (closing sample tied to the first); a cycle that is feasible already
+    (limits, margins; its steps bound the projection's own step bounds) comes back as it is, without a
+    QP (``passes`` 0). The projection only corrects
     samples near violations, so the seam comes back unchanged and the cycle closes exactly. If it does not
     (corrections reached the seam), the projected samples become the next pass's input, the seam's jump
     spread linearly over the ``blend`` samples before it (default N / 4) and the cut moved half a period
@@ -451,7 +464,16 @@ def project_cycle(
     blend = check_count(max(samples // 4, 1) if blend is None else blend, "blend", maximum=samples - 1)
     times = traj.times - traj.times[0]
     cycle = positions[:-1].copy()
-    seam = quietest(violating_samples(robot, cycle, margin))
+    violation, nearest = violating_samples(robot, cycle, margin)
+    if (
+        not violation.any()
+        and robot.within_limits(cycle.min(axis=0))
+        and robot.within_limits(cycle.max(axis=0))
+    ):
+        closed = np.vstack([cycle, cycle[:1]])
+        return PeriodicProjection(Trajectory(traj.times, closed, robot.joint_names), None, 0, 0, (),
+                                  np.append(nearest, nearest[0]), gap)  # fmt: skip
+    seam = quietest(violation)
     first_error = None
     active: set[str] = set()
     for passes in range(1, MAX_PASSES + 1):

@@ -25,9 +25,17 @@ Physics model (every choice stated):
   stiffness kpᵢ = effortᵢ / ``SATURATION_ERROR`` (the servo reaches its effort limit at that position
   error), critically damped (MuJoCo's ``dampratio=1``), joint armature ``ARMATURE`` (reflected rotor
   inertia) and passive damping ``JOINT_DAMPING``.
-- **Integration**: ``TIMESTEP`` (2 ms), MuJoCo's ``implicitfast`` integrator, gravity 9.81 m/s².
-- **Initial posture** (``crawling_posture``): hands and knees. The robot's preset (``PRESETS``) sets hips
-  and knees flexed about 90°, arms forward (pointing down once the body is prone); the base is pitched
+- **Integration**: ``TIMESTEP`` (2 ms), MuJoCo's ``implicitfast`` integrator, gravity 9.81 m/s². Measured
+  on four gaits: 1 ms changes the speeds by at most 0.005 m/s; 4 ms by up to 0.02 m/s (20 % of a fast
+  gait), so the step stays at 2 ms (1,750 steps per evaluation; the steps dominate its cost).
+- **Initial posture** (``crawling_posture``): hands and knees. The robot's preset (``PRESETS``) sets the
+  knees flexed 90°, hips flexed 0.9 rad, arms forward (pointing down once the body is prone), shoulder
+  and hip roll 0.4 and 0.35 rad: on g1's hulls, the hip roll link stays within 1.7 cm of the pelvis
+  contour over the whole hip pitch range (the two are nearly coaxial), so the 1 cm margin forbids hip
+  flexion beyond about 1.06 rad, and the shoulder roll link is within 1 cm of the torso below 0.2 rad of
+  roll; the preset sits inside those bounds by more than the untuned amplitudes, so that the projection
+  leaves the untuned gait unchanged (a preset at their edge had it clip 0.3 rad off the hip swing). The
+  base is pitched
   about the robot's lateral axis until the lowest points of the hand hulls and of the knee hulls are at the
   same height, and lowered until they touch the floor (bisection on the pitch, exact heights from the hull
   vertices). The robot then settles for ``settle`` seconds while the servos move from that posture to the
@@ -40,12 +48,24 @@ Physics model (every choice stated):
   pitch and roll: shoulder pitch/roll, hip pitch/roll), limbs in the order left arm, right arm, left leg,
   right leg; qᵢ = offsetᵢ + aᵢ xᵢ with μ = 1 (so aᵢ is the amplitude in rad). Tuned parameters:
   the frequency (Hz), the eight amplitudes (rad) and seven phases (rad, oscillator 0 fixed at 0), all
-  within ``CrawlingGait.bounds``; a tuner sees them scaled to [0, 1].
+  within ``CrawlingGait.bounds``; a tuner sees them scaled to [0, 1]. Signs: a growing pitch output moves
+  a hand or a knee backward (towards the feet) on both sides and both girdles; a growing roll output
+  abducts (the right side's roll axes mirror the left's).
+- **Untuned gait** (``DEFAULT_GAIT``): a lateral-sequence crawl, each leg π/4 ahead of the arm on its own
+  side, sides in anti-phase, 0.75 Hz; about 0.09 m/s forward, unchanged by the projection. Trot-like
+  patterns (each arm in phase with the opposite leg), tried with the roll at every quarter-period lag,
+  drift *backward* in this model (−0.03 to −0.24 m/s at 0.6 Hz and the same amplitudes, also with
+  near-vertical thighs), so the trot is not the default: a pitch swing of the knees, first order in the
+  knee height with the thighs inclined, loads the flexing (forward-moving) knee.
+- **Cost**: the objective keeps the last ``CYCLE_CACHE`` cycles by parameter values; a cycle already
+  clear of the limits and margins skips the projection's QP (``project_cycle``: the closest feasible
+  cycle is itself), so the cost is the MuJoCo steps plus one distance check per cycle sample.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -87,6 +107,8 @@ JOINT_DAMPING = 0.1
 MIN_MASS = 1e-3
 MIN_INERTIA = 1e-6
 GRAVITY = 9.81
+#: Cycles ``CrawlingObjective`` keeps (by parameter values) so that a revisited point is not projected again.
+CYCLE_CACHE = 256
 
 
 # ------------------------------------------------------------------------------------------- presets
@@ -129,11 +151,11 @@ PRESETS: dict[str, CrawlingPreset] = {
     "g1": CrawlingPreset(
         posture=mirrored(
             {
-                "hip_pitch_joint": -1.4,
-                "hip_roll_joint": 0.3,
+                "hip_pitch_joint": -0.9,
+                "hip_roll_joint": 0.35,
                 "knee_joint": 1.57,
                 "shoulder_pitch_joint": -1.4,
-                "shoulder_roll_joint": 0.25,
+                "shoulder_roll_joint": 0.4,
                 "elbow_joint": 1.2,
             },
             G1_MIRROR,
@@ -443,6 +465,24 @@ class GaitBounds:
     phase: tuple[float, float] = (-np.pi, np.pi)
 
 
+@dataclass(frozen=True)
+class DefaultGait:
+    """The untuned crawl (see ``CrawlingGait.initial_parameters``): frequency (Hz), amplitudes (rad),
+    the roll's phase relative to its limb's pitch and the legs' lead on the ipsilateral arms (rad)."""
+
+    frequency: float = 0.75
+    arm_pitch: float = 0.3
+    arm_roll: float = 0.15
+    leg_pitch: float = 0.12
+    leg_roll: float = 0.1
+    arm_roll_lag: float = 0.0
+    leg_roll_lag: float = -np.pi / 2
+    leg_lead: float = np.pi / 4
+
+
+DEFAULT_GAIT = DefaultGait()
+
+
 @dataclass
 class CrawlingGait:
     """A crawling CPG: eight Hopf oscillators (two per limb) in the homologous structure, see the module
@@ -465,12 +505,17 @@ class CrawlingGait:
         return 1 + self.n + self.n - 1
 
     def initial_parameters(self) -> FloatArray:
-        """The untuned gait: 0.6 Hz; pitch ±0.25 rad, roll ±0.1 rad; diagonal limbs in phase (left arm with
-        right leg, a trot), the two sides in anti-phase, each limb's roll a quarter period after its pitch."""
-        pitch_phase = np.array([0.0, np.pi, np.pi, 0.0])
-        phases = np.repeat(pitch_phase, 2) + np.tile([0.0, np.pi / 2], 4)
-        amplitudes = np.tile([0.25, 0.1], 4)
-        return np.concatenate([[0.6], amplitudes, wrap_phase(phases[1:])])
+        """The untuned gait (``DEFAULT_GAIT``): a lateral-sequence crawl at 0.75 Hz, each leg a quarter of
+        π (1/8 period) ahead of the arm on its side, the two sides in anti-phase (left leg, left arm, right
+        leg, right arm); arm pitch ±0.3 rad with its roll in phase, hip pitch ±0.12 rad with its roll a
+        quarter period behind (roll ±0.15 rad on the arms, ±0.1 rad on the legs)."""
+        g = DEFAULT_GAIT
+        # limbs: left arm, right arm, left leg, right leg
+        pitch = np.array([0.0, np.pi, g.leg_lead, np.pi + g.leg_lead])
+        roll = np.array([g.arm_roll_lag, g.arm_roll_lag, g.leg_roll_lag, g.leg_roll_lag])
+        phases = np.column_stack([pitch, pitch + roll]).ravel()
+        amplitudes = np.repeat([[g.arm_pitch, g.arm_roll], [g.leg_pitch, g.leg_roll]], 2, axis=0).ravel()
+        return np.concatenate([[g.frequency], amplitudes, wrap_phase(phases[1:])])
 
     def lower_upper(self) -> tuple[FloatArray, FloatArray]:
         b = self.bounds
@@ -558,15 +603,25 @@ class CrawlingObjective:
         self.settle = check_nonnegative(settle, "settle", unit="s")
         self.project = bool(project)
         self.evaluations = 0
+        self.cycles: OrderedDict[bytes, Trajectory] = OrderedDict()
 
     @property
     def dimension(self) -> int:
         return self.gait.dimension
 
     def gait_cycle(self, parameters: ArrayLike) -> Trajectory:
-        if self.project:
-            return self.gait.projected_cycle(parameters).trajectory
-        return self.gait.cycle(parameters)
+        """The (projected) cycle of ``parameters``; the last ``CYCLE_CACHE`` are kept, keyed by the exact
+        parameter values (a tuner clipped to the box's faces revisits points)."""
+        p = self.gait.check(parameters)
+        key = p.tobytes()
+        if key in self.cycles:
+            self.cycles.move_to_end(key)
+            return self.cycles[key]
+        cycle = self.gait.projected_cycle(p).trajectory if self.project else self.gait.cycle(p)
+        self.cycles[key] = cycle
+        if len(self.cycles) > CYCLE_CACHE:
+            self.cycles.popitem(last=False)
+        return cycle
 
     def targets(self, cycle: Trajectory) -> tuple[FloatArray, int]:
         """Servo targets for every physics step: settling ramp, then the cycle repeated; and the gait's first step."""
@@ -620,7 +675,7 @@ def tune_gait(
     budget: int,
     *,
     eta: float = 0.5,
-    step: float = 0.08,
+    step: float = 0.05,
     seed: int = 0,
     start: ArrayLike | None = None,
 ) -> Tuning:
