@@ -27,7 +27,6 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import cma
 import matplotlib
 
 matplotlib.use("Agg")
@@ -37,7 +36,7 @@ import numpy as np
 import kinesynth as ks
 from kinesynth.scenario.animation import animation_page, write_animation
 from kinesynth.synthesis.cpg import project_cycle
-from kinesynth.synthesis.crawling import CrawlingObjective, Tuning, tune_gait
+from kinesynth.synthesis.crawling import CrawlingObjective, Tuning, tune_gait, tune_gait_cma
 
 OSCILLATORS = 30
 
@@ -84,28 +83,10 @@ def evaluation_rate(objective: CrawlingObjective, repeats: int) -> tuple[float, 
     return 1.0 / medians["total"], medians
 
 
-def cma_tune(objective: CrawlingObjective, budget: int, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """CMA-ES maximising the speed on the unit box: best speed, its parameters, every evaluation's speed."""
-    z0 = objective.gait.to_unit(objective.gait.initial_parameters())
-    history = [objective.unit(z0)]
-    best, best_z = history[0], z0
-    options = {"bounds": [0.0, 1.0], "seed": seed + 1, "verbose": -9}
-    strategy = cma.CMAEvolutionStrategy(z0, 0.1, options)
-    while len(history) < budget:
-        candidates = strategy.ask()[: budget - len(history)]
-        values = [objective.unit(z) for z in candidates]
-        history += values
-        for z, value in zip(candidates, values, strict=True):
-            if value > best:
-                best, best_z = value, np.asarray(z)
-        if len(candidates) == strategy.popsize:
-            strategy.tell(candidates, [-v for v in values])
-    return best, objective.gait.from_unit(best_z), np.array(history)
-
-
-def plot_tuning(path: Path, klino: list[Tuning], peer: list[np.ndarray]) -> None:
+def plot_tuning(path: Path, klino: list[Tuning], peer: list[Tuning]) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
-    for k, (tuning, history) in enumerate(zip(klino, peer, strict=True)):
+    for k, (tuning, other) in enumerate(zip(klino, peer, strict=True)):
+        history = other.history
         ax.plot(np.maximum.accumulate(tuning.history), color="C0", label="klinokinesis" if k == 0 else None)
         ax.plot(np.maximum.accumulate(history), color="C1", ls="--", label="CMA-ES" if k == 0 else None)
     ax.set_xlabel("evaluation")
@@ -174,20 +155,24 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"untuned gait: raw {raw(untuned):.4f} m/s, projected {projected(untuned):.4f} m/s; projection passes "
           f"{change.passes}, largest joint change {moved:.4f} rad, active pairs {list(change.active_pairs)}\n")  # fmt: skip
 
-    klino, peer, peer_best = [], [], []
+    klino: list[Tuning] = []
+    peer: list[Tuning] = []
     for seed in range(seeds):
         klino.append(tune_gait(projected, budget, seed=seed))
-        best, parameters, history = cma_tune(projected, budget, seed)
-        peer.append(history)
-        peer_best.append((best, parameters))
+        peer.append(tune_gait_cma(projected, budget, seed=seed))
     initial = klino[0].initial_speed
     print(f"## tuning the crawling speed, {budget} evaluations, {seeds} seeds (m/s)\n")
     print("| seed | untuned | klinokinesis | CMA-ES | klinokinesis − CMA-ES |\n|---|---|---|---|---|")
-    for seed, (tuning, (best, _)) in enumerate(zip(klino, peer_best, strict=True)):
-        print(f"| {seed} | {initial:.4f} | {tuning.speed:.4f} | {best:.4f} | {tuning.speed - best:+.4f} |")
+    for seed, (tuning, other) in enumerate(zip(klino, peer, strict=True)):
+        gap = tuning.speed - other.speed
+        print(f"| {seed} | {initial:.4f} | {tuning.speed:.4f} | {other.speed:.4f} | {gap:+.4f} |")
     k_med = statistics.median(t.speed for t in klino)
-    c_med = statistics.median(b for b, _ in peer_best)
+    c_med = statistics.median(t.speed for t in peer)
     print(f"| median | {initial:.4f} | {k_med:.4f} | {c_med:.4f} | {k_med - c_med:+.4f} |\n")
+    improved = sum(t.speed > t.initial_speed for t in klino), sum(t.speed > t.initial_speed for t in peer)
+    print(
+        f"seeds improved over the untuned gait: klinokinesis {improved[0]}/{seeds}, CMA-ES {improved[1]}/{seeds}\n"
+    )
 
     best = max(klino, key=lambda t: t.speed)
     chosen = projected.gait.projected_cycle(best.parameters)

@@ -69,6 +69,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import cma
 import coal
 import mujoco
 import numpy as np
@@ -95,6 +96,8 @@ __all__ = [
     "Tuning",
     "crawling_posture",
     "mjcf",
+    "tune_gait",
+    "tune_gait_cma",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -656,14 +659,15 @@ def rollout_trajectory(rollout: Rollout, robot: Robot) -> tuple[Trajectory, Floa
 # -------------------------------------------------------------------------------------------- tuning
 @dataclass(frozen=True)
 class Tuning:
-    """What ``tune_gait`` did: the best ``parameters`` and their ``speed`` (m/s), the untuned gait's
-    ``initial_speed``, the speed of every evaluation in order (``history``), and the rule's own result."""
+    """What ``tune_gait`` (or ``tune_gait_cma``) did: the best ``parameters`` and their ``speed`` (m/s),
+    the untuned gait's ``initial_speed``, the speed of every evaluation in order (``history``), and the
+    one-bit rule's own result (None for CMA-ES)."""
 
     parameters: FloatArray
     speed: float
     initial_speed: float
     history: FloatArray
-    result: KlinokinesisResult
+    result: KlinokinesisResult | None
 
     @property
     def evaluations(self) -> int:
@@ -691,3 +695,37 @@ def tune_gait(
     z0 = gait.to_unit(gait.initial_parameters() if start is None else start)
     result = klinokinesis_maximize(objective.unit, z0, eta, step, budget, seed)
     return Tuning(gait.from_unit(result.x), result.value, float(result.history[0]), result.history, result)
+
+
+def tune_gait_cma(
+    objective: CrawlingObjective,
+    budget: int,
+    *,
+    sigma: float = 0.1,
+    seed: int = 0,
+    start: ArrayLike | None = None,
+) -> Tuning:
+    """CMA-ES (``cma``) on the same objective and evaluation budget, the peer of ``tune_gait``.
+
+    It searches the same unit box (bounds [0, 1]) from the same start, initial step ``sigma`` in those
+    units, its default population; it sees the speeds themselves, not one bit. ``budget`` evaluations in
+    all, the first at the start; a last generation cut short by the budget is evaluated but not told.
+    """
+    budget = check_count(budget, "budget", maximum=100_000)
+    sigma = check_positive(sigma, "sigma")
+    seed = check_count(seed, "seed", minimum=0, maximum=2**31 - 2)
+    gait = objective.gait
+    z0 = gait.to_unit(gait.initial_parameters() if start is None else start)
+    history = [objective.unit(z0)]
+    best, best_z = history[0], z0
+    strategy = cma.CMAEvolutionStrategy(z0, sigma, {"bounds": [0.0, 1.0], "seed": seed + 1, "verbose": -9})
+    while len(history) < budget:
+        candidates = strategy.ask()[: budget - len(history)]
+        values = [objective.unit(z) for z in candidates]
+        history += values
+        for z, value in zip(candidates, values, strict=True):
+            if value > best:
+                best, best_z = value, np.asarray(z)
+        if len(candidates) == strategy.popsize:
+            strategy.tell(candidates, [-v for v in values])
+    return Tuning(gait.from_unit(best_z), float(best), float(history[0]), np.array(history), None)

@@ -37,6 +37,7 @@ from typing import Any
 from kinesynth.scenario.step import StepType
 from kinesynth.scenario.steps import (
     animate,
+    cpg,
     demonstrations,
     edit_posture,
     export,
@@ -47,6 +48,7 @@ from kinesynth.scenario.steps import (
     plot,
     project,
     time,
+    tune_cpg,
 )
 
 __all__ = ["STEPS", "STEP_KINDS"]
@@ -63,6 +65,8 @@ _MODULES = (
     plot,
     animate,
     klinokinesis,
+    cpg,
+    tune_cpg,
 )
 
 #: every step type by its kind, in the order the documentation lists them
