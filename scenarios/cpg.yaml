@@ -1,6 +1,6 @@
 # Hopf CPGs (slides, part 1 "System setup", "Collision prevention: enclosing convex polyhedra"; part 2
-# "Applications — humanoid robot"): g1's arms swing in anti-phase from a chain of four oscillators
-# (phase-biased coupling to the wanted phases),
+# "Applications — humanoid robot"): g1's arms swing mirror-symmetrically from a chain of four
+# oscillators (phase-biased coupling to the wanted phases),
 # adducted far enough to reach the torso, and the projection keeps the cycle collision-free and closed;
 # then klinokinesis tunes the eight-oscillator crawling CPG on the forward speed in MuJoCo (a short
 # budget and horizon here; benchmarks/cpg.py runs the full one against CMA-ES).
@@ -15,7 +15,7 @@ steps:
       structure: chain
       joints: [left_shoulder_roll_joint, right_shoulder_roll_joint, left_shoulder_pitch_joint, right_shoulder_pitch_joint]
       coupling: 1.0
-      phases: [0.0, 3.14159265, 0.0, 3.14159265]  # left and right in anti-phase, roll with pitch
+      phases: [0.0, 3.14159265, 0.0, 3.14159265]  # rolls in anti-phase on mirrored axes: mirror-symmetric arms
       frequency: 1.0
       offsets: [0.1, -0.1, -0.3, -0.3]
       amplitudes: [0.45, 0.45, 0.4, 0.4]

@@ -148,8 +148,11 @@ def test_to_trajectory_maps_outputs() -> None:
 
 
 def arm_cycle(robot: ks.Robot) -> ks.Trajectory:
-    """g1's arms swinging in anti-phase, adducted far enough to hit the torso on part of the cycle."""
-    net = ks.HopfNetwork("chain", 4, mu=1.0, omega=2 * np.pi, coupling=-1.0)
+    """g1's arms swinging mirror-symmetrically (roll oscillators in anti-phase on mirrored axes, each
+    pitch with its roll), adducted far enough to hit the torso on part of the cycle. The wanted phases
+    come from phase-biased coupling: from the default (all in phase) start, plain anti-phase coupling
+    along a chain stays on the chain's mirror-symmetric solution for seconds."""
+    net = ks.HopfNetwork("chain", 4, mu=1.0, omega=2 * np.pi, coupling=1.0, phases=[0.0, np.pi, 0.0, np.pi])
     states = net.limit_cycle(30.0, settle=3.0)
     joints = [
         "left_shoulder_roll_joint",
