@@ -48,6 +48,7 @@ from kinesynth.scenario.steps import (
     plot,
     project,
     time,
+    touch_edit,
     tune_cpg,
 )
 
@@ -59,6 +60,7 @@ _MODULES = (
     generate,
     keyframes,
     edit_posture,
+    touch_edit,
     project,
     time,
     export,
