@@ -150,6 +150,34 @@ class QPProblem:
         """The first row of each block."""
         return np.cumsum([0] + [block.shape[0] for block in self.blocks]).tolist()
 
+    def dense_elastic(
+        self,
+        soft_rows: np.ndarray,
+        sign: np.ndarray,
+        penalty: float,
+        curvature: float,
+        relaxed: tuple[str, ...],
+    ) -> QPProblem:
+        """:meth:`elastic` of a dense problem, as one dense block [[A, C], [0, I]] (C: the slack coupling)."""
+        (m, n), k = self.shape, len(soft_rows)
+        A = np.zeros((m + k, n + k))
+        A[:m, :n] = self.A
+        A[soft_rows, n + np.arange(k)] = sign
+        A[m + np.arange(k), n + np.arange(k)] = 1.0
+        mask = np.zeros((m + k, n + k), dtype=bool)
+        mask[:m, :n] = self.A_mask
+        mask[soft_rows, n + np.arange(k)] = True
+        mask[m + np.arange(k), n + np.arange(k)] = True
+        P = np.zeros((n + k, n + k))
+        P[:n, :n] = self.P
+        P[n + np.arange(k), n + np.arange(k)] = curvature
+        names = self.names + tuple(f"slack:{name}" for name in relaxed)
+        lower = np.concatenate([self.lower, np.zeros(k)])
+        upper = np.concatenate([self.upper, np.full(k, np.inf)])
+        block = RowBlock(A, lower, upper, names, pattern=mask)
+        q = np.concatenate([self.q, np.full(k, penalty)])
+        return QPProblem(P, q, [block], relaxed=relaxed, primal=n)
+
     def certificate_rows(self, certificate: np.ndarray, relative: float = 1e-6) -> tuple[str, ...]:
         """Names of the rows a Farkas certificate of primal infeasibility puts weight on."""
         certificate = np.asarray(certificate, dtype=float)
@@ -179,6 +207,9 @@ class QPProblem:
         if np.any(two_sided):
             raise InvalidInputError(f"soft row {self.names[soft_rows[two_sided][0]]!r} must be one-sided")
         sign = np.where(np.isfinite(self.lower[soft_rows]), 1.0, -1.0)
+        relaxed = tuple(self.names[i] for i in soft_rows)
+        if not self.sparse:
+            return self.dense_elastic(soft_rows, sign, float(penalty), float(curvature), relaxed)
         blocks, used = [], 0
         for block in self.blocks:
             m = block.shape[0] if block.soft else 0
@@ -198,7 +229,7 @@ class QPProblem:
             P[:n, :n] = self.P
             P[n + np.arange(k), n + np.arange(k)] = curvature
         q = np.concatenate([self.q, np.full(k, float(penalty))])
-        return QPProblem(P, q, blocks, relaxed=tuple(self.names[i] for i in soft_rows), primal=n)
+        return QPProblem(P, q, blocks, relaxed=relaxed, primal=n)
 
 
 def widened(block: RowBlock, k: int, first: int, signs: np.ndarray) -> RowBlock:
