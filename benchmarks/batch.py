@@ -84,7 +84,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         (folder / "sweep.yaml").write_text(SCENARIO, encoding="utf-8")
         points = len(load_scenario(folder / "sweep.yaml").variants)
         started = time.perf_counter()
-        ray.init(num_cpus=CORES, include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
+        ray.init(
+            address="local",
+            num_cpus=CORES,
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+        )
         startup = time.perf_counter() - started
         timed_run(folder, lambda: RayExecutor(cpus=CORES), -1)  # the workers import kinesynth once
         for k in range(repeats):

@@ -409,7 +409,9 @@ def check_feasible(robot, raw: Trajectory, motion: Trajectory) -> None:
     assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
 
 
-@pytest.mark.skipif(not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory_projection not available yet")
+@pytest.mark.skipif(
+    not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory_projection not available yet"
+)
 def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)

@@ -133,7 +133,8 @@ class RayExecutor:
         with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
             warnings.simplefilter("always")
             try:
-                ray.init(address=self.address, **options)
+                # "local": always a new instance, even when `ray start` left a cluster running here
+                ray.init(address=self.address or "local", **options)
             except Exception as err:  # Ray raises bare Exception when a node does not come up in time
                 where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
                 said = "".join(f" ({_one_line(w.message)})" for w in caught[:1])
