@@ -28,8 +28,6 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import ray
-
 from kinesynth.scenario import load_scenario
 from kinesynth.scenario.batch import run_scenarios
 from kinesynth.scenario.executors import Executor, LocalExecutor, RayExecutor
@@ -69,6 +67,8 @@ def overhead(wall: float, outcomes: Sequence[JobOutcome]) -> float:
 
 
 def cold_ray() -> Executor:
+    import ray
+
     ray.shutdown()
     return RayExecutor(cpus=CORES)
 
@@ -77,6 +77,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="one repeat (default 3)")
     args = parser.parse_args(argv)
+    import ray  # here, not at the top: the local pool's spawned workers import this module again
+
     repeats = 1 if args.quick else 3
     rows: dict[str, list[tuple[float, float]]] = {"local": [], "ray": [], "ray cold": []}
     with tempfile.TemporaryDirectory(prefix="kinesynth-bench-") as tmp:

@@ -278,16 +278,16 @@ def add_run_command(subparsers: argparse._SubParsersAction) -> None:
         type=Path,
         help="results folder (default results/NAME); for a folder of scenarios, the parent of one folder each",
     )
-    run.add_argument(
-        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
-    )
     add_executor_options(run)
     run.add_argument("--quiet", "-q", action="store_true", help="do not print the steps' warnings")
     run.set_defaults(handler=scenario_errors(run_scenarios))
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """``--executor local|ray`` and ``--address`` (a Ray cluster)."""
+    """``--jobs``, ``--executor local|ray`` and ``--address`` (a Ray cluster)."""
+    parser.add_argument(
+        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
+    )
     parser.add_argument(
         "--executor",
         choices=EXECUTORS,
@@ -337,9 +337,6 @@ def add_check_command(subparsers: argparse._SubParsersAction) -> None:
         "scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them"
     )
     check.add_argument("--update", action="store_true", help="rewrite the golden trajectories from this run")
-    check.add_argument(
-        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
-    )
     add_executor_options(check)
     check.set_defaults(handler=scenario_errors(check_scenarios))
 
