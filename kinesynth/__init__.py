@@ -2,8 +2,8 @@
 
 The public names are imported on first use (``ks.load_robot`` imports the robot models, ``ks.Verb``
 the synthesis code), so that ``import kinesynth`` and ``kinesynth --help`` stay fast and pull in
-neither the solvers nor matplotlib. To add a public name, add it to ``_EXPORTS`` (name -> module),
-to the ``TYPE_CHECKING`` block and to ``__all__``.
+neither the solvers nor matplotlib. To add a public name, add it to ``_MODULES`` (module -> names)
+to the ``TYPE_CHECKING`` block and to ``__all__`` (a test checks that the three agree).
 """
 
 from __future__ import annotations
@@ -21,61 +21,119 @@ if TYPE_CHECKING:
         TrajectoryFileError,
     )
     from kinesynth.robots import CollisionDistances, Robot, TactileSkin, list_robots, load_robot
+    from kinesynth.solvers.klinokinesis import (
+        Klinokinesis,
+        KlinokinesisResult,
+        klinokinesis_maximize,
+        klinokinesis_minimize,
+    )
     from kinesynth.solvers.posture import PostureResult, apply_edit, project_posture, project_postures
+    from kinesynth.solvers.sparse_projection import (
+        SparseProjection,
+        sparse_projection,
+        sparse_projection_path,
+    )
     from kinesynth.solvers.timing import time_parameterize
-    from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_trajectory
+    from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
+    from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
     from kinesynth.synthesis.keyframes import KeyframeMotion
+    from kinesynth.synthesis.touch import TouchDataset, TouchEditor, TouchInterpreter
     from kinesynth.synthesis.verbs import FitReport, Verb
     from kinesynth.trajectory import Trajectory
 
-#: every public name and the module it comes from
-_EXPORTS = {
-    "InfeasibleError": "kinesynth.errors",
-    "InvalidInputError": "kinesynth.errors",
-    "KinesynthError": "kinesynth.errors",
-    "KinesynthWarning": "kinesynth.errors",
-    "RobotLoadError": "kinesynth.errors",
-    "TrajectoryFileError": "kinesynth.errors",
-    "CollisionDistances": "kinesynth.robots",
-    "Robot": "kinesynth.robots",
-    "TactileSkin": "kinesynth.robots",
-    "list_robots": "kinesynth.robots",
-    "load_robot": "kinesynth.robots",
-    "PostureResult": "kinesynth.solvers.posture",
-    "apply_edit": "kinesynth.solvers.posture",
-    "project_posture": "kinesynth.solvers.posture",
-    "project_postures": "kinesynth.solvers.posture",
-    "time_parameterize": "kinesynth.solvers.timing",
-    "TrajectoryResult": "kinesynth.solvers.trajectory_projection",
-    "project_trajectory": "kinesynth.solvers.trajectory_projection",
-    "KeyframeMotion": "kinesynth.synthesis.keyframes",
-    "FitReport": "kinesynth.synthesis.verbs",
-    "Verb": "kinesynth.synthesis.verbs",
-    "Trajectory": "kinesynth.trajectory",
+#: every public name, by the module it comes from
+_MODULES: dict[str, tuple[str, ...]] = {
+    "kinesynth.errors": (
+        "InfeasibleError",
+        "InvalidInputError",
+        "KinesynthError",
+        "KinesynthWarning",
+        "RobotLoadError",
+        "TrajectoryFileError",
+    ),
+    "kinesynth.robots": (
+        "CollisionDistances",
+        "Robot",
+        "TactileSkin",
+        "list_robots",
+        "load_robot",
+    ),
+    "kinesynth.solvers.klinokinesis": (
+        "Klinokinesis",
+        "KlinokinesisResult",
+        "klinokinesis_maximize",
+        "klinokinesis_minimize",
+    ),
+    "kinesynth.solvers.posture": (
+        "PostureResult",
+        "apply_edit",
+        "project_posture",
+        "project_postures",
+    ),
+    "kinesynth.solvers.sparse_projection": (
+        "SparseProjection",
+        "sparse_projection",
+        "sparse_projection_path",
+    ),
+    "kinesynth.solvers.timing": ("time_parameterize",),
+    "kinesynth.solvers.trajectory_projection": (
+        "TrajectoryResult",
+        "project_motion",
+        "project_trajectory",
+    ),
+    "kinesynth.synthesis.cpg": (
+        "CPGStates",
+        "HopfNetwork",
+    ),
+    "kinesynth.synthesis.keyframes": ("KeyframeMotion",),
+    "kinesynth.synthesis.touch": (
+        "TouchDataset",
+        "TouchEditor",
+        "TouchInterpreter",
+    ),
+    "kinesynth.synthesis.verbs": (
+        "FitReport",
+        "Verb",
+    ),
+    "kinesynth.trajectory": ("Trajectory",),
 }
+_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
 
 __all__ = [
+    "CPGStates",
     "CollisionDistances",
     "FitReport",
+    "HopfNetwork",
     "InfeasibleError",
     "InvalidInputError",
     "KeyframeMotion",
     "KinesynthError",
     "KinesynthWarning",
+    "Klinokinesis",
+    "KlinokinesisResult",
     "PostureResult",
     "Robot",
     "RobotLoadError",
+    "SparseProjection",
     "TactileSkin",
+    "TouchDataset",
+    "TouchEditor",
+    "TouchInterpreter",
     "Trajectory",
     "TrajectoryFileError",
     "TrajectoryResult",
     "Verb",
     "apply_edit",
+    "klinokinesis_maximize",
+    "klinokinesis_minimize",
     "list_robots",
     "load_robot",
+    "project_motion",
     "project_posture",
     "project_postures",
     "project_trajectory",
+    "sparse_projection",
+    "sparse_projection_path",
     "time_parameterize",
 ]
 __version__ = "0.1.0"

@@ -3,12 +3,13 @@
 Limits are checked independently of the implementation, on the output samples only: velocities as
 forward differences (the mean velocity over each period), accelerations as second differences (a
 weighted mean of the acceleration over two periods), jerk as ``np.gradient`` of
-``Trajectory.accelerations()``, torques by Pinocchio's RNEA on central differences. Each is an
+``Trajectory.accelerations("finite_differences")``, torques by Pinocchio's RNEA on central differences. Each is an
 average of the continuous quantity, so it is within a limit whenever the continuous motion is.
 """
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -23,6 +24,9 @@ from kinesynth.errors import InfeasibleError, InvalidInputError, KinesynthWarnin
 from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
+from kinesynth.solvers.timing import api as timing_api
+from kinesynth.solvers.timing import refinement as timing_refinement
+from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
 
 RTOL = timing.VERIFY_RTOL
 RATE = 100.0
@@ -189,11 +193,11 @@ def test_const_accel_law_matches_toppra_parametrizer(isac: ks.Robot) -> None:
     grid = make_grid(path, 200)
     rng = np.random.default_rng(0)
     sd = np.concatenate([[0.0], rng.uniform(0.2, 1.0, grid.size - 2), [0.0]])
-    law = timing._ConstAccelLaw(grid, sd, path.knots)
+    law = ConstAccelLaw(grid, sd, path.knots)
     ref = toppra.parametrizer.ParametrizeConstAccel(path, grid, sd)
     assert law.duration == pytest.approx(ref.duration, rel=1e-12)
     t = np.linspace(0, law.duration, 997)
-    q, qd, qdd, _ = timing._Motion(path, law).evaluate(t)
+    q, qd, qdd, _ = Motion(path, law).evaluate(t)
     np.testing.assert_allclose(q, ref(t), atol=1e-9)
     np.testing.assert_allclose(qd, ref(t, 1), atol=1e-8)
     np.testing.assert_allclose(qdd[1:-1], ref(t[1:-1], 2), atol=1e-6)
@@ -302,9 +306,10 @@ def test_fallback_scale_slows_down_uniformly(isac: ks.Robot, monkeypatch: pytest
 def test_verification_refuses_a_trajectory_over_the_limits(
     isac: ks.Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # Without the uniform slowdown that removes TOPP-RA's excess between grid points, a coarse grid
-    # gives a trajectory over the limits: verification must refuse it.
-    monkeypatch.setattr(timing, "_kinematic_stretch", lambda problem, measured: 1.0)
+    # Without grid refinement and the uniform slowdown that remove TOPP-RA's excess between grid points,
+    # a coarse grid gives a trajectory over the limits: verification must refuse it.
+    monkeypatch.setattr(timing_refinement, "REFINE_ROUNDS", 0)
+    monkeypatch.setattr(timing_api, "kinematic_stretch", lambda problem, measured: 1.0)
     with pytest.raises(InfeasibleError, match="fails verification"):
         ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
 
@@ -404,7 +409,7 @@ def test_keep_timing_fallback_scales_the_demonstration(
 
 # --- jerk --------------------------------------------------------------------------------------------
 def fd_jerk(traj: ks.Trajectory) -> np.ndarray:
-    return np.gradient(traj.accelerations(), traj.times, axis=0)
+    return np.gradient(traj.accelerations("finite_differences"), traj.times, axis=0)
 
 
 @pytest.mark.parametrize("max_jerk", [40.0, [100.0, 100.0, 50.0, 50.0, 200.0, 200.0]])
@@ -440,10 +445,63 @@ def test_finite_difference_jerk_of_a_cubic() -> None:
     np.testing.assert_allclose(finite_difference_jerk(t, q), finite_difference_jerk(0.01, q))
 
 
-def test_warns_when_the_grid_is_too_coarse(isac: ks.Robot) -> None:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        out = ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
-    assert any("more grid_points" in str(w.message) for w in caught)
+def test_a_coarse_grid_is_refined_instead_of_slowed_down(isac: ks.Robot) -> None:
+    # 12 grid points for 8 waypoints: TOPP-RA alone exceeds the limits between grid points; refinement
+    # enforces them there, so no uniform slowdown (beyond rounding to whole periods) and no warning.
+    waypoints = random_waypoints(isac, 0, 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = time_parameterize_detailed(isac, waypoints, grid_points=12)
+    assert result.grid_size > 12
+    assert result.duration <= result.toppra_duration + 1.0 / 100.0 + 1e-9
+    rv, ra = fd_ratios(isac, result.trajectory)
+    assert rv <= 1 + RTOL and ra <= 1 + RTOL
+
+
+def test_warns_with_working_advice_when_refinement_is_cut_short(
+    isac: ks.Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(timing_refinement, "REFINE_ROUNDS", 2)
+    waypoints = random_waypoints(isac, 0, 8)
+    with pytest.warns(KinesynthWarning, match=r"slowed down uniformly.*pass grid_points=(\d+)") as caught:
+        out = ks.time_parameterize(isac, waypoints, grid_points=12)
     rv, ra = fd_ratios(isac, out)
     assert rv <= 1 + RTOL and ra <= 1 + RTOL
+    advised = int(re.search(r"pass grid_points=(\d+)", str(caught[0].message)).group(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # following the advice removes the warning
+        ks.time_parameterize(isac, waypoints, grid_points=advised)
+
+
+def dense_there_and_back(robot: ks.Robot, samples: int) -> ks.Trajectory:
+    """issue 12's reproducer: rest to neutral and back over 10 s, densely sampled (a reversal mid-way)."""
+    tt = np.linspace(0, 10, samples)
+    s = (0.5 - 0.5 * np.cos(tt / 10 * 2 * np.pi))[:, None]
+    positions = (1 - s) * robot.posture("rest") + s * robot.posture("neutral")
+    return ks.Trajectory(tt, positions, robot.joint_names)
+
+
+def test_a_long_densely_sampled_path_is_timed_correctly(isac: ks.Robot) -> None:
+    # issue 12 item 4: grid_points below the waypoint count gave 4,502 s instead of 1.21 s, and a path of
+    # more waypoints than the grid cap was refused with advice that made it worse
+    dense = dense_there_and_back(isac, 10001)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reference = time_parameterize_detailed(isac, dense)
+        coarse = time_parameterize_detailed(isac, dense, grid_points=200)
+        longer = time_parameterize_detailed(isac, dense_there_and_back(isac, 60001))
+    assert coarse.grid_size < 400 and longer.grid_size < 1000  # chosen from geometry, not sample count
+    for result in (coarse, longer):
+        assert result.duration == pytest.approx(reference.duration, rel=0.02)
+        rv, ra = fd_ratios(isac, result.trajectory)
+        assert rv <= 1 + RTOL and ra <= 1 + RTOL
+    # the reversal is a stop: the motion comes to rest half-way
+    middle = np.argmin(np.abs(coarse.path_positions - coarse.path_positions.max()))
+    assert np.max(np.abs(coarse.trajectory.velocities("exact")[middle])) < 0.05
+
+
+@pytest.mark.parametrize("kwargs", [{"velocity_scale": 1e-9}, {"rate_hz": 1e7}])
+def test_sample_caps_are_checked_before_allocating(isac: ks.Robot, kwargs: dict) -> None:
+    # issue 12 item 5: velocity_scale=1e-9 raised MemoryError (1.12 TiB); rate_hz=1e7 spent 20 s
+    with pytest.raises(InvalidInputError, match=r"samples allowed.*rate_hz of at most"):
+        ks.time_parameterize(isac, random_waypoints(isac, 3), **kwargs)
