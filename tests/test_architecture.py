@@ -121,19 +121,32 @@ def private_imports(modules: dict[str, Module]) -> list[str]:
     ]
 
 
-def _owned(tree: ast.Module) -> set[str]:
-    """The private names a module defines: module-level names, class attributes and methods, and
-    attributes it assigns (``self._x = ...``, ``obj._x = ...``)."""
+def _members(tree: ast.Module) -> set[str]:
+    """The private attributes a module's classes own: class attributes and methods, and what their
+    methods assign on ``self`` / ``cls`` (what another module could reach as ``obj._x``)."""
     owned = set()
+    for cls in (n for n in ast.walk(tree) if isinstance(n, ast.ClassDef)):
+        for node in cls.body:
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                owned.add(node.name)
+            elif isinstance(node, ast.Assign):
+                owned.update(t.id for t in node.targets if isinstance(t, ast.Name))
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                owned.add(node.target.id)
+        for node in ast.walk(cls):
+            if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store) and _is_self(node.value):
+                owned.add(node.attr)
+    return {name for name in owned if _private(name)}
+
+
+def _owned(tree: ast.Module) -> set[str]:
+    """Every private name a module defines or assigns (its own, whatever it is bound to)."""
+    owned = set(_members(tree))
     for node in ast.walk(tree):
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
             owned.add(node.name)
         elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
             owned.add(node.id)
-        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store) and _is_self(node.value):
-            owned.add(node.attr)
-        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
-            owned.add(node.target.id)
     return {name for name in owned if _private(name)}
 
 
@@ -175,12 +188,13 @@ def _module_aliases(module: Module, known: set[str]) -> dict[str, str]:
 
 
 def private_reaches(modules: dict[str, Module]) -> list[str]:
-    """Private attributes a module uses but does not own, when another kinesynth module owns them (or
-    when they are read off a kinesynth module)."""
+    """Private attributes a module uses but does not own, when a class of another kinesynth module owns
+    them (or when they are read off a kinesynth module). Third-party private attributes are not
+    kinesynth's to police here."""
     known = set(modules)
     owners: dict[str, set[str]] = {}
     for module in modules.values():
-        for name in _owned(module.tree):
+        for name in _members(module.tree):
             owners.setdefault(name, set()).add(module.name)
     problems = []
     for module in modules.values():
@@ -340,6 +354,8 @@ def test_private_attribute_reaches_are_found() -> None:
         solvers__other="from kinesynth.robots import model\nx = model._anything\n",
         solvers__lookup="def f(robot):\n    return getattr(robot, '_fk_key')\n",
         solvers__fine="class A:\n    def __init__(self):\n        self._own = 1\n    def f(self, o):\n        return o._own\n",
+        solvers__helpers="def _scale(x):\n    return x\n",
+        synthesis__third_party="def f(interpolator):\n    return interpolator._scale\n",
     )
     problems = private_reaches(modules)
     assert sorted(p.split(":")[0] for p in problems) == [
