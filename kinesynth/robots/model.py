@@ -328,3 +328,8 @@ def override(names: list[str], values: np.ndarray, overrides: Mapping[str, float
         if overrides:
             out[i] = overrides.get(joint, overrides.get("*", out[i]))
     return out
+
+
+def check_robot(value: object, name: str = "robot") -> Robot:
+    """``value`` if it is a :class:`Robot` (from ``ks.load_robot``); a clear error otherwise."""
+    return validation.check_instance(value, name, Robot, "a Robot from ks.load_robot(name or URDF path)")

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.collision import CollisionDistances
-from kinesynth.robots.model import Robot
+from kinesynth.robots.model import Robot, check_robot
 from kinesynth.solvers.linearisation import (
     MAX_STEP,
     Evaluation,
@@ -260,6 +260,7 @@ def project_posture(
     (naming the conflicting constraints) when no feasible posture can be reached from the start.
     ``held_joints``: joint names that keep their ``start`` value (the other joints are projected).
     """
+    robot = check_robot(robot)
     held = held_mask(robot, held_joints)
     request, start_configuration = make_request(
         robot,
@@ -317,6 +318,7 @@ def held_mask(robot: Robot, held_joints: Sequence[str]) -> np.ndarray:
 
 def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object) -> PostureResult:
     """Project the edited posture ``q + delta``, starting (and holding fixed frames) at ``q``."""
+    robot = check_robot(robot)
     q = check_posture(q, robot.joint_names, "q", robot.name)
     delta = check_posture(delta, robot.joint_names, "delta", robot.name)
     if "start" in options:
@@ -326,5 +328,6 @@ def apply_edit(robot: Robot, q: np.ndarray, delta: np.ndarray, **options: object
 
 def project_postures(robot: Robot, postures: np.ndarray, **options: object) -> list[PostureResult]:
     """Project each row of ``postures`` (P, n); the QP workspaces are shared across the batch."""
+    robot = check_robot(robot)
     postures = check_array(postures, "postures", shape=(None, robot.nq), labels=robot.joint_names)
     return [project_posture(robot, q, **options) for q in postures]

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
-from kinesynth.robots.model import Robot
+from kinesynth.robots.model import Robot, check_robot
 from kinesynth.solvers import linearisation, posture, rows
 from kinesynth.solvers.qp import BACKENDS, QPProblem, RowBlock, Status, WorkspaceCache, solve
 from kinesynth.trajectory import Trajectory
@@ -463,6 +463,7 @@ def project_trajectory(
     Accelerations are not bounded. ``InfeasibleError`` (naming the samples and constraints still
     violated) when neither the QP nor the fallback reaches all of that.
     """
+    robot = check_robot(robot)
     max_iterations = check_count(max_iterations, "max_iterations", maximum=linearisation.MAX_ITERATIONS_CAP)
     problem = make_problem(robot, traj, margin, smoothness, weights, base_pose, backend=backend)
     return solve_problem(problem, max_iterations)
@@ -488,6 +489,7 @@ def project_motion(
     exactly there. ``weights`` (optional) has one entry per joint of ``motion``. Otherwise as
     :func:`project_trajectory`; the result's trajectory names ``motion``'s joints in its order.
     """
+    robot = check_robot(robot)
     if not isinstance(motion, Trajectory):
         raise InvalidInputError(f"motion must be a kinesynth Trajectory, got {type(motion).__name__}")
     for name in motion.joint_names:

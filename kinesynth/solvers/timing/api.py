@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
-from kinesynth.robots.model import Robot
+from kinesynth.robots.model import Robot, check_robot
 from kinesynth.solvers.jerk import acceleration_spread, box_smooth, box_window, finite_difference_jerk
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
 from kinesynth.solvers.timing.path import GRID_MAX_POINTS, make_grid
@@ -130,6 +130,7 @@ def time_parameterize_detailed(
     ``InfeasibleError`` when TOPP-RA fails) or ``"scale"``. ``grid_points``: TOPP-RA grid size (None:
     automatic). ``max_jerk``: bound (rad/s³; scalar or per joint) for the smoothing pass (None: no pass).
     """
+    robot = check_robot(robot)
     problem, start = build_problem(
         robot, motion, velocity_scale, acceleration_scale, torque, effort_scale, rate_hz, mode
     )
