@@ -407,8 +407,9 @@ def test_project_step(tmp_path: Path) -> None:
     direct = project_trajectory(robot, fold, margin=0.02)
     assert project["status"] == direct.status == "solved"
     assert safe.joint_names == fold.joint_names
-    np.testing.assert_array_equal(safe.positions, direct.trajectory.positions)
-    assert project["min_distance_m"] == pytest.approx(float(np.min(direct.min_distance)), abs=0)
+    # the same QP (a second solve may warm-start from the first: equal to round-off)
+    np.testing.assert_allclose(safe.positions, direct.trajectory.positions, rtol=0, atol=1e-12)
+    assert project["min_distance_m"] == pytest.approx(float(np.min(direct.min_distance)), abs=1e-12)
     assert project["changed_samples"] == direct.changed_samples > 0
     assert project["max_change_rad"] == pytest.approx(float(np.abs(safe.positions - fold.positions).max()))
     worst = min(robot.collision_distances(q).min_distance for q in safe.positions)
