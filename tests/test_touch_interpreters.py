@@ -90,6 +90,75 @@ def test_kernel_weights_decay_with_context_distance(talos: ks.Robot) -> None:
     )
 
 
+def reference_kernel(
+    data: tuple[np.ndarray, ...], query: tuple[np.ndarray, ...], scales: tuple[float, ...], a0: float
+) -> tuple[np.ndarray, float]:
+    """The kernel of ``kinesynth.synthesis.touch.kernel``'s docstring, written out example by example:
+    γ_i, ρ_i = σ*/σ_i, d_i² from the differences of the contexts, w_i = γ_i a_i ρ_i / (a_0 + Σ γ_j a_j)."""
+    touches, postures, gravity = data
+    touch, posture, g = query
+    threshold, lq, lg, lu = scales
+    n = len(posture)
+    pressed = touch > threshold
+    sigma = touch[pressed].sum()
+    affinity, ratio = np.zeros(len(touches)), np.zeros(len(touches))
+    for i in range(len(touches)):
+        if not np.array_equal(touches[i] > threshold, pressed) or not pressed.any():
+            continue
+        sigma_i = touches[i][pressed].sum()
+        d2 = (
+            np.sum((posture - postures[i]) ** 2) / (n * lq**2)
+            + np.sum((g - gravity[i]) ** 2) / lg**2
+            + np.sum((touch[pressed] / sigma - touches[i][pressed] / sigma_i) ** 2) / lu**2
+        )
+        affinity[i], ratio[i] = np.exp(-0.5 * d2), sigma / sigma_i
+    total = a0 + affinity.sum()
+    return affinity * ratio / total, a0 / total
+
+
+def random_examples(robot: ks.Robot, count: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """Touches on three sensor sets (and some on none), with sub-threshold noise on other sensors."""
+    sets = [[3], [10, 11], [20, 21, 22], []]
+    touches = np.zeros((count, len(robot.skin)))
+    touches[:, 40:50] = rng.uniform(0.0, 0.05, (count, 10))  # below the threshold: not pressed
+    for row in touches:
+        chosen = sets[int(rng.integers(len(sets)))]
+        row[chosen] = rng.uniform(0.06, 1.0, len(chosen))
+    postures = robot.posture("standing") + rng.normal(0, 0.15, (count, robot.nq))
+    gravity = rng.normal(size=(count, 3)) * [0.3, 0.3, 1.0] - [0.0, 0.0, 1.0]
+    gravity /= np.linalg.norm(gravity, axis=1)[:, None]
+    return touches, postures, gravity, rng.normal(0, 0.1, (count, robot.nq))
+
+
+def test_kernel_equals_the_documented_kernel_written_out(talos: ks.Robot) -> None:
+    """Weights and predictions, fitted and then taught one by one (the group tables grow several times),
+    against the docstring's formula evaluated example by example on random data."""
+    rng = np.random.default_rng(12)
+    touches, postures, gravity, responses = random_examples(talos, 240, rng)
+    params = {"threshold": 0.05, "posture_scale": 0.3, "gravity_scale": 0.4, "profile_scale": 0.2}
+    interp = TouchInterpreter(talos, "kernel", prior_weight=0.05, **params)
+    interp.fit(touches[:40], postures[:40], responses[:40], gravity[:40])
+    for row in range(40, 240):
+        interp.teach(touches[row], postures[row], responses[row], gravity[row])
+    passive = TouchInterpreter(talos, "passive", threshold=0.05)
+    scales = tuple(params.values())
+    queries = random_examples(talos, 30, rng)
+    queries[1][:10] = postures[:10] + rng.normal(0, 0.02, (10, talos.nq))  # some near taught examples
+    predicted = interp.predict_many(queries[0], queries[1], queries[2])
+    for j in range(30):
+        query = (queries[0][j], queries[1][j], queries[2][j])
+        weights = interp.kernel_weights(*query)
+        expected, prior = reference_kernel((touches, postures, gravity), query, scales, 0.05)
+        if not (query[0] > 0.05).any():
+            expected, prior = expected * 0.0, 0.0  # nothing pressed: no change, no prior
+        np.testing.assert_allclose(weights.examples, expected, rtol=1e-10, atol=1e-300)
+        assert weights.prior == pytest.approx(prior, rel=1e-10)
+        change = expected @ responses + prior * passive.predict(query[0], query[1])
+        np.testing.assert_allclose(interp.predict(*query), change, rtol=1e-10, atol=1e-15)
+        np.testing.assert_allclose(predicted[j], change, rtol=1e-10, atol=1e-15)
+    assert sum(bool(np.any(interp.kernel_weights(*q).examples > 1e-3)) for q in zip(*queries[:3])) >= 8
+
+
 # --------------------------------------------------------------------------------------- passive prior
 @pytest.mark.parametrize("name", ["talos", "ur5", "isac_arm"])
 def test_passive_prior_moves_the_touched_point_along_the_push(name: str) -> None:

@@ -30,6 +30,7 @@ from kinesynth.synthesis.touch.data import (
     check_gravity,
     check_touch,
     check_touches,
+    gravity_direction,
     require_skin,
 )
 from kinesynth.synthesis.touch.kernel import KernelModel, KernelWeights
@@ -66,6 +67,11 @@ def build_model(
     return KernelModel(robot, **params) if method == "kernel" else PassiveModel(robot, **params)
 
 
+def plain_vector(value: object, size: int) -> bool:
+    """Whether ``value`` is already a float64 ndarray of shape (size,) (the checks' fast path)."""
+    return type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
+
+
 class TouchInterpreter:
     """Interprets touches on ``robot`` as posture changes; ``method`` and its hyperparameters as above.
 
@@ -93,6 +99,20 @@ class TouchInterpreter:
 
     def _one(self, posture: ArrayLike, name: str) -> FloatArray:
         return check_posture(posture, self.robot.joint_names, name, self.robot.name)
+
+    def _query(
+        self, touch: ArrayLike, posture: ArrayLike, gravity: ArrayLike | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """One checked query: touch (S,), posture (n,), gravity direction (3,). A float64 vector that
+        already holds valid values is taken as it is (a few vector comparisons); anything else goes through
+        the full checks, whose errors name the bad entry."""
+        robot = self.robot
+        if not (plain_vector(touch, len(robot.skin)) and bool(((touch >= 0.0) & (touch <= 1.0)).all())):
+            touch = check_touch(robot, touch)
+        if not (plain_vector(posture, robot.nq) and bool(np.isfinite(posture).all())):
+            posture = self._one(posture, "posture")
+        direction = gravity_direction(robot) if gravity is None else check_gravity(robot, gravity, 1)[0]
+        return touch, posture, direction
 
     # ----------------------------------------------------------------------------------- learning
     def fit(
@@ -123,11 +143,10 @@ class TouchInterpreter:
         self, touch: ArrayLike, posture: ArrayLike, response: ArrayLike, gravity: ArrayLike | None = None
     ) -> TouchInterpreter:
         """Add one example online (amortised O(1)); returns ``self``."""
-        touch = check_touch(self.robot, touch)
-        posture = self._one(posture, "posture")
+        touch, posture, direction = self._query(touch, posture, gravity)
         response = self._one(response, "response")
         start = len(self.dataset)
-        self.dataset.append(touch[None], posture[None], check_gravity(self.robot, gravity, 1), response[None])
+        self.dataset.append(touch[None], posture[None], direction[None], response[None])
         if not isinstance(self._model, PassiveModel):
             self._model.add(self.dataset, start)
         return self
@@ -135,9 +154,10 @@ class TouchInterpreter:
     # --------------------------------------------------------------------------------- predicting
     def predict(self, touch: ArrayLike, posture: ArrayLike, gravity: ArrayLike | None = None) -> FloatArray:
         """Δq (n,) for one touch (S,) at posture (n,) and gravity direction (3,) or None."""
-        touch = check_touch(self.robot, touch)
-        posture = self._one(posture, "posture")
-        return self._model.predict(touch[None], posture[None], check_gravity(self.robot, gravity, 1))[0]
+        touch, posture, direction = self._query(touch, posture, gravity)
+        if isinstance(self._model, KernelModel):  # the single-query path, without batching overhead
+            return self._model.predict_one(touch, posture, direction)
+        return self._model.predict(touch[None], posture[None], direction[None])[0]
 
     def predict_many(
         self, touches: ArrayLike, postures: ArrayLike, gravity: ArrayLike | None = None
@@ -159,8 +179,5 @@ class TouchInterpreter:
             raise InvalidInputError(
                 f"kernel_weights needs method='kernel', this interpreter uses {self.method!r}"
             )
-        touch = check_touch(self.robot, touch)
-        posture = self._one(posture, "posture")
-        return self._model.weights(
-            touch, posture, check_gravity(self.robot, gravity, 1)[0], len(self.dataset)
-        )
+        touch, posture, direction = self._query(touch, posture, gravity)
+        return self._model.weights(touch, posture, direction, len(self.dataset))

@@ -35,7 +35,12 @@ example with the same sensors, or every one many length scales away) the predict
 Near a taught example (d_i ≈ 0) the prior's share is a_0 / (1 + a_0).
 
 Examples are grouped by their pressed set, so a prediction only looks at the examples that pass the
-gate, and teaching one example is an amortised O(1) append to its group.
+gate. Each group keeps its examples in contiguous preallocated tables that double when full (teaching one
+example is an amortised O(1) append): the scaled contexts z_i with −½‖z_i‖² beside them, the responses over
+their push strength M_i / σ_i, σ_i and the dataset row. The squared distance is expanded through the
+stored norms, −½d_i² = z*·z_i − ½‖z_i‖² − ½‖z*‖², so that a prediction over E examples is one
+matrix-vector product for the exponents, one in-place exp, and one matrix-vector product for
+Σ_i a_i M_i / σ_i (clamping −½d_i² at 0 removes the rounding of the expansion at d_i = 0).
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinesynth.robots.model import Robot
-from kinesynth.synthesis.touch.data import GrowableArray, TouchDataset
+from kinesynth.synthesis.touch.data import INITIAL_CAPACITY, TouchDataset
 from kinesynth.synthesis.touch.passive import DEFAULT_GAIN, DEFAULT_STIFFNESS, PassiveModel
 from kinesynth.validation import FloatArray, check_nonnegative, check_positive, check_real
 
@@ -63,24 +68,72 @@ class KernelWeights:
     prior: float
 
 
+
+def grown(array: np.ndarray, size: int, capacity: int, axis: int) -> np.ndarray:
+    """``array`` with room for ``capacity`` entries along ``axis``, its first ``size`` kept."""
+    shape = list(array.shape)
+    shape[axis] = capacity
+    out = np.empty(shape, dtype=array.dtype)
+    kept = (slice(None),) * axis + (slice(0, size),)
+    out[kept] = array[kept]
+    return out
+
+
 class Group:
-    """The examples that press one set of sensors, in contiguous growable tables arranged so that a
-    prediction is two matrix-vector products: the augmented features [z_i, −½‖z_i‖²] (E, D + 1), the
-    responses divided by their push strength M_i / σ_i (E, n), and per example σ_i and its dataset row."""
+    """The examples that press one set of sensors, in contiguous preallocated tables (the module
+    docstring's last paragraph), the first ``size`` entries filled: ``table`` (D + 1, capacity) has the
+    columns [z_i; −½‖z_i‖²], ``responses`` (capacity, n) the rows M_i / σ_i, ``strengths`` σ_i and
+    ``rows`` the examples' rows in the dataset."""
+
+    __slots__ = ("responses", "rows", "sensors", "size", "strengths", "table")
 
     def __init__(self, sensors: np.ndarray, width: int, n: int) -> None:
         self.sensors = sensors
-        self.features = GrowableArray(width + 1)
-        self.scaled_responses = GrowableArray(n)
-        self.scalars = GrowableArray(2)
+        self.size = 0
+        self.table = np.empty((width + 1, INITIAL_CAPACITY))
+        self.responses = np.empty((INITIAL_CAPACITY, n))
+        self.strengths = np.empty(INITIAL_CAPACITY)
+        self.rows = np.empty(INITIAL_CAPACITY, dtype=np.intp)
 
     def __len__(self) -> int:
-        return len(self.scalars)
+        return self.size
 
-    def append(self, z: FloatArray, response: FloatArray, strength: float, row: int) -> None:
-        self.features.append(np.append(z, -0.5 * float(z @ z)))
-        self.scaled_responses.append(response / strength)
-        self.scalars.append(np.array([strength, float(row)]))
+    def reserve(self, count: int) -> None:
+        """Room for ``count`` more examples: the capacity at least doubles when it grows."""
+        need, capacity = self.size + count, len(self.strengths)
+        if need <= capacity:
+            return
+        capacity = max(need, 2 * capacity)
+        self.table = grown(self.table, self.size, capacity, 1)
+        self.responses = grown(self.responses, self.size, capacity, 0)
+        self.strengths = grown(self.strengths, self.size, capacity, 0)
+        self.rows = grown(self.rows, self.size, capacity, 0)
+
+    def append(self, z: FloatArray, responses: FloatArray, strengths: FloatArray, rows: np.ndarray) -> None:
+        """Add examples: features z (m, D), responses M (m, n), push strengths σ (m,), dataset rows (m,)."""
+        self.reserve(len(rows))
+        filled = slice(self.size, self.size + len(rows))
+        self.table[:-1, filled] = z.T
+        self.table[-1, filled] = -0.5 * np.einsum("ij,ij->i", z, z)
+        self.responses[filled] = responses / strengths[:, None]
+        self.strengths[filled] = strengths
+        self.rows[filled] = rows
+        self.size += len(rows)
+
+    def affinities(self, z: FloatArray) -> FloatArray:
+        """a_i = exp(−½d_i²) between queries z (D,) or (m, D) and the examples, (E_g,) or (m, E_g), from
+        −½d_i² = z*·z_i − ½‖z_i‖² − ½‖z*‖² (clamped at 0 against rounding)."""
+        augmented = np.empty(z.shape[:-1] + (z.shape[-1] + 1,))
+        augmented[..., :-1] = z
+        augmented[..., -1] = 1.0
+        exponent = augmented @ self.table[:, : self.size]
+        exponent -= 0.5 * np.einsum("...i,...i->...", z, z)[..., None] if z.ndim > 1 else 0.5 * float(z @ z)
+        np.minimum(exponent, 0.0, out=exponent)
+        return np.exp(exponent, out=exponent)
+
+    def weighted_responses(self, affinity: FloatArray) -> FloatArray:
+        """Σ_i a_i M_i / σ_i, (n,) or (m, n), for affinities (E_g,) or (m, E_g)."""
+        return affinity @ self.responses[: self.size]
 
 
 class KernelModel:
@@ -113,6 +166,18 @@ class KernelModel:
         sensors = np.flatnonzero(touch > self.threshold)
         return sensors.tobytes(), sensors
 
+    def pressed_sets(self, touches: FloatArray) -> list[tuple[bytes, np.ndarray, np.ndarray]]:
+        """(key, sensors, rows) for each distinct non-empty pressed set among ``touches`` (E, S)."""
+        masks, inverse = np.unique(touches > self.threshold, axis=0, return_inverse=True)
+        order = np.argsort(inverse.ravel(), kind="stable")
+        starts = np.searchsorted(inverse.ravel()[order], np.arange(len(masks) + 1))
+        out = []
+        for index, mask in enumerate(masks):
+            sensors = np.flatnonzero(mask)
+            if len(sensors):  # nothing pressed: no instruction
+                out.append((sensors.tobytes(), sensors, order[starts[index] : starts[index + 1]]))
+        return out
+
     def features(
         self, touches: FloatArray, postures: FloatArray, gravity: FloatArray, sensors: np.ndarray
     ) -> tuple[FloatArray, FloatArray]:
@@ -120,7 +185,7 @@ class KernelModel:
         row) that all press ``sensors``."""
         pushed = touches[..., sensors]
         strength = pushed.sum(axis=-1)
-        profile = pushed / np.expand_dims(strength, -1)
+        profile = pushed / strength[..., None]
         parts = (
             postures * self._posture_factor,
             gravity * (1.0 / self.gravity_scale),
@@ -134,65 +199,54 @@ class KernelModel:
 
     def add(self, dataset: TouchDataset, start: int) -> None:
         """Index the dataset's examples from row ``start`` on (amortised O(1) each)."""
-        touches, postures = dataset.touches, dataset.postures
-        gravity, responses = dataset.gravity, dataset.responses
-        for row in range(start, len(dataset)):
-            key, sensors = self.key(touches[row])
-            if not len(sensors):
-                continue  # nothing pressed: no instruction to learn
+        touches = dataset.touches[start:]
+        for key, sensors, picked in self.pressed_sets(touches):
             group = self._groups.get(key)
             if group is None:
                 group = self._groups[key] = Group(sensors, self.robot.nq + 3 + len(sensors), self.robot.nq)
-            z, strength = self.features(touches[row], postures[row], gravity[row], sensors)
-            group.append(z, responses[row], float(strength), row)
+            rows = start + picked
+            z, strength = self.features(touches[picked], dataset.postures[rows], dataset.gravity[rows], sensors)
+            group.append(z, dataset.responses[rows], strength, rows)
 
     # ---------------------------------------------------------------------------------- predicting
-    def affinities(self, group: Group, z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """exp(−½ d²) (m, E_g) between m queries (rows of ``z``) and the group's examples, computed in
-        place as exp(z*·z_i − ½‖z_i‖² − ½‖z*‖²), and the normaliser a_0 + Σ_i a_i (m,)."""
-        augmented = np.hstack([z, np.ones((len(z), 1))])
-        exponent = augmented @ group.features.view.T
-        # Rounding can leave −½d² a few ulps above 0 for a query at an example: exp gives 1 + O(1e-15).
-        exponent -= 0.5 * np.sum(z * z, axis=1)[:, None]
-        affinity = np.exp(exponent, out=exponent)
-        return affinity, self.prior_weight + affinity.sum(axis=1)
-
-    def group_weights(
-        self, group: Group, z: FloatArray, strength: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """Weights w_i (m, E_g) of the group's examples and the prior's w_0 (m,) for m queries."""
-        affinity, total = self.affinities(group, z)
-        vanished = total <= 0.0  # every affinity underflowed and the prior weight is 0: the prior answers
-        total[vanished] = 1.0
-        affinity *= (strength / total)[:, None]
-        affinity /= group.scalars.view[:, 0]
-        return affinity, np.where(vanished, 1.0, self.prior_weight / total)
+    def predict_one(self, touch: FloatArray, posture: FloatArray, gravity: FloatArray) -> FloatArray:
+        """Δq (n,) for one checked query (touch (S,), posture (n,), gravity (3,)): the weighted responses
+        of the examples pressing the same sensors, plus the passive prior's share."""
+        key, sensors = self.key(touch)
+        if not len(sensors):
+            return np.zeros(self.robot.nq)  # nothing pressed: no change
+        prior = self.prior.predict_one(touch, posture)
+        group = self._groups.get(key)
+        if group is None:
+            return prior
+        z, strength = self.features(touch, posture, gravity, sensors)
+        affinity = group.affinities(z)
+        total = self.prior_weight + float(affinity.sum())
+        if total <= 0.0:  # every affinity underflowed and the prior weight is 0: the prior answers
+            return prior
+        # Σ_i a_i ρ_i M_i / total = (σ* / total) Σ_i a_i (M_i / σ_i).
+        out = (float(strength) / total) * group.weighted_responses(affinity)
+        out += (self.prior_weight / total) * prior
+        return out
 
     def predict(self, touches: FloatArray, postures: FloatArray, gravity: FloatArray) -> FloatArray:
-        """Δq (M, n) for checked queries: the weighted responses of the examples pressing the same
-        sensors, plus the passive prior's share."""
+        """Δq (M, n) for checked queries, each as ``predict_one``, vectorised per pressed set."""
         out = np.zeros((len(touches), self.robot.nq))
-        prior_share = np.ones(len(touches))
-        by_key: dict[bytes, list[int]] = {}
-        for i, touch in enumerate(touches):
-            key, sensors = self.key(touch)
-            if len(sensors):
-                by_key.setdefault(key, []).append(i)
-            else:
-                prior_share[i] = 0.0  # nothing pressed: no change
-        for key, rows in by_key.items():
+        prior_share = np.zeros(len(touches))
+        for key, sensors, rows in self.pressed_sets(touches):
+            prior_share[rows] = 1.0
             group = self._groups.get(key)
             if group is None:
                 continue
             block = max(1, BLOCK_ENTRIES // len(group))
             for start in range(0, len(rows), block):
-                picked = np.array(rows[start : start + block])
-                z, strength = self.features(touches[picked], postures[picked], gravity[picked], group.sensors)
-                affinity, total = self.affinities(group, z)
+                picked = rows[start : start + block]
+                z, strength = self.features(touches[picked], postures[picked], gravity[picked], sensors)
+                affinity = group.affinities(z)
+                total = self.prior_weight + affinity.sum(axis=1)
                 vanished = total <= 0.0  # every affinity underflowed and the prior weight is 0
                 total[vanished] = 1.0
-                # Σ_i a_i ρ_i M_i / total = (σ* / total) Σ_i a_i (M_i / σ_i).
-                out[picked] = (strength / total)[:, None] * (affinity @ group.scaled_responses.view)
+                out[picked] = (strength / total)[:, None] * group.weighted_responses(affinity)
                 prior_share[picked] = np.where(vanished, 1.0, self.prior_weight / total)
         for i in np.flatnonzero(prior_share > 0.0):
             out[i] += prior_share[i] * self.prior.predict_one(touches[i], postures[i])
@@ -207,7 +261,10 @@ class KernelModel:
         group = self._groups.get(key) if len(sensors) else None
         if group is None:
             return KernelWeights(examples, 1.0 if len(sensors) else 0.0)
-        z, strength = self.features(touch[None], posture[None], gravity[None], sensors)
-        weights, prior = self.group_weights(group, z, strength)
-        examples[group.scalars.view[:, 1].astype(int)] = weights[0]
-        return KernelWeights(examples, float(prior[0]))
+        z, strength = self.features(touch, posture, gravity, sensors)
+        affinity = group.affinities(z)
+        total = self.prior_weight + float(affinity.sum())
+        if total <= 0.0:
+            return KernelWeights(examples, 1.0)
+        examples[group.rows[: group.size]] = affinity * (float(strength) / total) / group.strengths[: group.size]
+        return KernelWeights(examples, self.prior_weight / total)
