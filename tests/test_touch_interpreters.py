@@ -156,7 +156,8 @@ def test_kernel_equals_the_documented_kernel_written_out(talos: ks.Robot) -> Non
         change = expected @ responses + prior * passive.predict(query[0], query[1])
         np.testing.assert_allclose(interp.predict(*query), change, rtol=1e-10, atol=1e-15)
         np.testing.assert_allclose(predicted[j], change, rtol=1e-10, atol=1e-15)
-    assert sum(bool(np.any(interp.kernel_weights(*q).examples > 1e-3)) for q in zip(*queries[:3])) >= 8
+    near = [interp.kernel_weights(*q).examples.max() for q in zip(*queries[:3], strict=True)]
+    assert sum(w > 1e-3 for w in near) >= 8
 
 
 # --------------------------------------------------------------------------------------- passive prior

@@ -68,7 +68,6 @@ class KernelWeights:
     prior: float
 
 
-
 def grown(array: np.ndarray, size: int, capacity: int, axis: int) -> np.ndarray:
     """``array`` with room for ``capacity`` entries along ``axis``, its first ``size`` kept."""
     shape = list(array.shape)
@@ -123,7 +122,7 @@ class Group:
     def affinities(self, z: FloatArray) -> FloatArray:
         """a_i = exp(−½d_i²) between queries z (D,) or (m, D) and the examples, (E_g,) or (m, E_g), from
         −½d_i² = z*·z_i − ½‖z_i‖² − ½‖z*‖² (clamped at 0 against rounding)."""
-        augmented = np.empty(z.shape[:-1] + (z.shape[-1] + 1,))
+        augmented = np.empty((*z.shape[:-1], z.shape[-1] + 1))
         augmented[..., :-1] = z
         augmented[..., -1] = 1.0
         exponent = augmented @ self.table[:, : self.size]
@@ -205,7 +204,9 @@ class KernelModel:
             if group is None:
                 group = self._groups[key] = Group(sensors, self.robot.nq + 3 + len(sensors), self.robot.nq)
             rows = start + picked
-            z, strength = self.features(touches[picked], dataset.postures[rows], dataset.gravity[rows], sensors)
+            z, strength = self.features(
+                touches[picked], dataset.postures[rows], dataset.gravity[rows], sensors
+            )
             group.append(z, dataset.responses[rows], strength, rows)
 
     # ---------------------------------------------------------------------------------- predicting
@@ -266,5 +267,7 @@ class KernelModel:
         total = self.prior_weight + float(affinity.sum())
         if total <= 0.0:
             return KernelWeights(examples, 1.0)
-        examples[group.rows[: group.size]] = affinity * (float(strength) / total) / group.strengths[: group.size]
+        examples[group.rows[: group.size]] = (
+            affinity * (float(strength) / total) / group.strengths[: group.size]
+        )
         return KernelWeights(examples, self.prior_weight / total)
