@@ -166,15 +166,17 @@ class KernelModel:
         return sensors.tobytes(), sensors
 
     def pressed_sets(self, touches: FloatArray) -> list[tuple[bytes, np.ndarray, np.ndarray]]:
-        """(key, sensors, rows) for each distinct non-empty pressed set among ``touches`` (E, S)."""
-        masks, inverse = np.unique(touches > self.threshold, axis=0, return_inverse=True)
-        order = np.argsort(inverse.ravel(), kind="stable")
-        starts = np.searchsorted(inverse.ravel()[order], np.arange(len(masks) + 1))
+        """(key, sensors, rows) for each distinct non-empty pressed set among ``touches`` (E, S), rows in
+        increasing order."""
+        masks = touches > self.threshold
+        rows_of: dict[bytes, list[int]] = {}
+        for row, packed in enumerate(np.packbits(masks, axis=1)):
+            rows_of.setdefault(packed.tobytes(), []).append(row)
         out = []
-        for index, mask in enumerate(masks):
-            sensors = np.flatnonzero(mask)
+        for rows in rows_of.values():
+            sensors = np.flatnonzero(masks[rows[0]])
             if len(sensors):  # nothing pressed: no instruction
-                out.append((sensors.tobytes(), sensors, order[starts[index] : starts[index + 1]]))
+                out.append((sensors.tobytes(), sensors, np.array(rows)))
         return out
 
     def features(
