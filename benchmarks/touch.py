@@ -11,10 +11,14 @@
   projection and its verification), against one all-pairs narrow phase of talos (``pin.computeDistances``
   over every active pair, no broad phase) on the same machine.
 
-Medians over repeated calls (garbage collection off); ratios are printed beside absolute times because
-the machine is shared.
+Medians over repeated calls (garbage collection off), of the wall time (``time.perf_counter``) and of
+the process's CPU time (``time.process_time``, all its threads): on a shared, loaded machine the wall time
+includes the time the process waits for a core, the CPU time does not. Ratios are printed beside absolute
+times. ``--blas-threads N`` limits the BLAS thread pool (threadpoolctl) for the whole run: on two busy
+cores OpenBLAS's worker threads, which spin while they wait for work, take CPU time from the main thread
+in every small matrix product.
 
-    python benchmarks/touch.py [--quick]
+    python benchmarks/touch.py [--quick] [--blas-threads N]
 """
 
 from __future__ import annotations
@@ -25,11 +29,13 @@ import statistics
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 
 import cvxpy as cp
 import numpy as np
 import pinocchio as pin
+from threadpoolctl import threadpool_info, threadpool_limits
 
 import kinesynth as ks
 
@@ -42,21 +48,34 @@ LAMBDA = 0.3
 BOUND = 0.5
 
 
-def median_ms(call: Callable[[], object], repeats: int) -> float:
-    """Median wall time of ``call`` in ms over ``repeats`` calls, after one untimed call."""
+@dataclass(frozen=True)
+class Timing:
+    """Median wall and CPU time of one call, ms."""
+
+    wall: float
+    cpu: float
+
+    def __str__(self) -> str:
+        digits = 3 if self.wall < 10 else 1
+        return f"{self.wall:.{digits}f} / {self.cpu:.{digits}f}"
+
+
+def median_ms(call: Callable[[], object], repeats: int) -> Timing:
+    """Median wall and CPU time of ``call`` in ms over ``repeats`` calls, after one untimed call."""
     call()
-    times = []
+    walls, cpus = [], []
     enabled = gc.isenabled()
     gc.disable()
     try:
         for _ in range(repeats):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             call()
-            times.append(time.perf_counter() - start)
+            cpus.append(time.process_time() - start_cpu)
+            walls.append(time.perf_counter() - start)
     finally:
         if enabled:
             gc.enable()
-    return 1e3 * statistics.median(times)
+    return Timing(1e3 * statistics.median(walls), 1e3 * statistics.median(cpus))
 
 
 def examples(robot: ks.Robot, count: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -69,7 +88,7 @@ def examples(robot: ks.Robot, count: int, rng: np.random.Generator) -> tuple[np.
 
 def kernel_latency(
     robot: ks.Robot, count: int, rng: np.random.Generator, repeats: int
-) -> tuple[float, float]:
+) -> tuple[Timing, Timing]:
     """Median predict and teach times (ms) of the kernel interpreter holding ``count`` examples."""
     touches, postures, responses = examples(robot, count, rng)
     interp = ks.TouchInterpreter(robot, "kernel").fit(touches, postures, responses)
@@ -84,7 +103,7 @@ def kernel_latency(
     return predict, median_ms(teach, repeats)
 
 
-def narrow_phase_ms(robot: ks.Robot, repeats: int) -> float:
+def narrow_phase_ms(robot: ks.Robot, repeats: int) -> Timing:
     """One all-pairs narrow phase of ``robot`` (``pin.computeDistances`` over every active pair) at standing."""
     model, geometry = robot.model, robot.collision_model
     data, geometry_data = model.createData(), pin.GeometryData(geometry)
@@ -94,26 +113,27 @@ def narrow_phase_ms(robot: ks.Robot, repeats: int) -> float:
     )
 
 
-def bench_interpreters(robot: ks.Robot, repeats: int, narrow: float) -> None:
+def bench_interpreters(robot: ks.Robot, repeats: int, narrow: Timing) -> None:
     rng = np.random.default_rng(SEED)
     print("## predict and teach latency (talos, kernel regression; examples share the pressed sensors)\n")
-    print(f"One all-pairs narrow phase of talos, measured in this run: {narrow:.3f} ms.\n")
-    print("| stored examples | predict median (ms) | predict / narrow phase | target | teach median (ms) |")
+    print(f"One all-pairs narrow phase of talos, measured in this run (wall / CPU): {narrow} ms.\n")
+    print(
+        "| stored examples | predict, wall / CPU (ms) | predict CPU / narrow phase CPU | target (CPU) "
+        "| teach, wall / CPU (ms) |"
+    )
     print("|---:|---:|---:|---|---:|")
     for count in EXAMPLE_COUNTS:
         predict, teach = kernel_latency(robot, count, rng, repeats)
         verdict = (
-            "" if count != 10_000 else ("met" if predict <= PREDICT_TARGET_MS else "MISSED") + " (≤ 1 ms)"
+            "" if count != 10_000 else ("met" if predict.cpu <= PREDICT_TARGET_MS else "MISSED") + " (≤ 1 ms)"
         )
-        print(f"| {count:,} | {predict:.3f} | {predict / narrow:.2f} | {verdict} | {teach:.3f} |")
-    print("\n| method (1,000 examples) | predict median (ms) |")
+        print(f"| {count:,} | {predict} | {predict.cpu / narrow.cpu:.2f} | {verdict} | {teach} |")
+    print("\n| method (1,000 examples) | predict, wall / CPU (ms) |")
     print("|---|---:|")
     touches, postures, responses = examples(robot, 1_000, rng)
     for method in ("passive", "ridge", "tree", "elastic_net"):
         interp = ks.TouchInterpreter(robot, method).fit(touches, postures, responses)
-        print(
-            f"| {method} | {median_ms(lambda interp=interp: interp.predict(touches[0], postures[0]), repeats):.3f} |"
-        )
+        print(f"| {method} | {median_ms(partial(interp.predict, touches[0], postures[0]), repeats)} |")
     print()
 
 
@@ -131,10 +151,8 @@ def cvxpy_solve(p: np.ndarray, F: np.ndarray) -> float:
 
 def bench_sparse(repeats: int) -> None:
     rng = np.random.default_rng(SEED)
-    print(f"## sparse_projection latency ({JOINTS} joints, λ = {LAMBDA}, |Fρ| ≤ {BOUND})\n")
-    print(
-        "| K | DAQP (ms) | OSQP (ms) | cvxpy formulation (ms) | cvxpy / DAQP | max objective gap to cvxpy |"
-    )
+    print(f"## sparse_projection latency ({JOINTS} joints, λ = {LAMBDA}, |Fρ| ≤ {BOUND}), wall / CPU (ms)\n")
+    print("| K | DAQP | OSQP | cvxpy formulation | cvxpy / DAQP (wall, CPU) | max objective gap to cvxpy |")
     print("|---:|---:|---:|---:|---:|---:|")
     for k in PRIMITIVE_COUNTS:
         F = rng.normal(size=(JOINTS, k))
@@ -150,14 +168,15 @@ def bench_sparse(repeats: int) -> None:
             abs(ks.sparse_projection(p, F, LAMBDA, -BOUND, BOUND, b).objective - reference) for b in times
         ]
         peer = median_ms(partial(cvxpy_solve, p, F), few)
+        daqp = times["daqp"]
         print(
-            f"| {k} | {times['daqp']:.2f} | {times['osqp']:.2f} | {peer:.2f} | {peer / times['daqp']:.1f} | "
-            f"{max(gaps):.1e} |"
+            f"| {k} | {daqp} | {times['osqp']} | {peer} | {peer.wall / daqp.wall:.1f}, "
+            f"{peer.cpu / daqp.cpu:.1f} | {max(gaps):.1e} |"
         )
     print()
 
 
-def bench_editor(robot: ks.Robot, repeats: int, narrow: float) -> None:
+def bench_editor(robot: ks.Robot, repeats: int, narrow: Timing) -> None:
     standing = robot.posture("standing")
     raised = standing.copy()
     raised[robot.joint_index("arm_left_4_joint")] = -1.0
@@ -181,17 +200,23 @@ def bench_editor(robot: ks.Robot, repeats: int, narrow: float) -> None:
     edit_ms = median_ms(touch_once, repeats)
     print("## a full TouchEditor.touch on talos (feet fixed, balance) against one all-pairs narrow phase\n")
     print(
-        f"| TouchEditor.touch (ms) | all-pairs narrow phase, {len(robot.collision_pairs)} pairs (ms) | ratio |"
+        f"| TouchEditor.touch, wall / CPU (ms) | all-pairs narrow phase, {len(robot.collision_pairs)} pairs, "
+        "wall / CPU (ms) | ratio (CPU) |"
     )
     print("|---:|---:|---:|")
-    print(f"| {edit_ms:.2f} | {narrow:.3f} | {edit_ms / narrow:.1f} |\n")
+    print(f"| {edit_ms} | {narrow} | {edit_ms.cpu / narrow.cpu:.1f} |\n")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--blas-threads", type=int, default=None, help="limit the BLAS thread pool")
     args = parser.parse_args()
     repeats = 15 if args.quick else 100
+    if args.blas_threads is not None:
+        threadpool_limits(args.blas_threads, user_api="blas")
+    pools = ", ".join(f"{pool['internal_api']} {pool['num_threads']}" for pool in threadpool_info())
+    print(f"BLAS threads: {pools or 'no BLAS pool found'}\n")
     robot = ks.load_robot("talos")
     narrow = narrow_phase_ms(robot, repeats)
     bench_interpreters(robot, repeats, narrow)

@@ -11,6 +11,7 @@ import pytest
 
 import kinesynth as ks
 from kinesynth.errors import InfeasibleError, InvalidInputError
+from kinesynth.solvers.qp import RowBlock
 from kinesynth.solvers.sparse_projection import (
     lambda_max,
     sparse_posture_edit,
@@ -57,6 +58,37 @@ def test_agrees_with_cvxpy_to_1e6(backend: str, n: int, k: int, lam: float) -> N
         np.flatnonzero(np.abs(result.coefficients) > 1e-9 * max(1, np.abs(result.coefficients).max()))
     )
     assert 0 < len(result.support) <= k
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp"])
+@pytest.mark.parametrize(("n", "k", "lam"), [(12, 60, 0.1), (32, 200, 0.3)])
+def test_many_primitives_agree_with_cvxpy_under_binding_value_rows(
+    backend: str, n: int, k: int, lam: float
+) -> None:
+    """K > 2n goes through the working set of primitives, whose optimality test uses the multipliers of
+    the value rows: bounds and an extra block G v ≤ h, made binding, against the cvxpy formulation."""
+    p, F = problem(n, k, seed=k)
+    G = np.random.default_rng(k + 1).normal(size=(3, n))
+    free = sparse_projection(p, F, lam, -0.4, 0.5, backend=backend)
+    h = G @ free.value - 0.1  # every extra row cuts off the solution without it
+    extra = RowBlock(G, -np.inf, h, "extra")
+    result = sparse_projection(p, F, lam, -0.4, 0.5, backend=backend, value_rows=[extra])
+    assert any(name.startswith("extra") for name in result.active)
+    rho = cp.Variable(k)
+    value = F @ rho
+    prob = cp.Problem(
+        cp.Minimize(cp.sum_squares(p - value) + lam * cp.norm1(rho)),
+        [value >= -0.4, value <= 0.5, G @ value <= h],
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    assert result.objective == pytest.approx(float(prob.value), abs=1e-6)
+    assert free.objective == pytest.approx(
+        cvxpy_objective(p, F, lam, np.full(n, -0.4), np.full(n, 0.5)), abs=1e-6
+    )
+    assert np.all(G @ result.value <= h + 1e-7) and np.all(np.abs(result.value - 0.05) <= 0.45 + 1e-7)
+    assert 0 < len(result.support) < k
 
 
 def test_lambda_zero_is_the_least_squares_projection() -> None:

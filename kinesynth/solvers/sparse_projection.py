@@ -17,6 +17,12 @@ K > n); the ε = ``REGULARISATION`` · max_k ‖F_k‖² term makes it definite 
 and the minimum it finds is within ε‖x*‖² of the true one (``SparseProjection.objective`` is the true
 objective at the returned ρ). ρ = 0 is optimal when λ ≥ 2‖Fᵀp‖_∞ and 0 is feasible.
 
+With many more primitives than values (K > ``WORKING_SET_RATIO`` · n), the split QP's 2K coefficients are
+mostly zero at the optimum (a solution has at most about n nonzero coefficients) and its 2K × 2K Hessian
+has rank n, which makes a dual active-set solver slow. The QP is then solved on a working set of 2n
+primitives, swapping in the primitives whose optimality condition |F_kᵀw| ≤ λ fails (``solve_working_set``):
+the answer is the full problem's, to the QP's tolerance, and each restricted QP is small.
+
 The QP goes through the shared QP layer (``kinesynth.solvers.qp``): DAQP by default, OSQP, or cvxpy. A λ
 path solves a sequence of λ with one workspace cache, so each solve is warm-started from the previous
 active set. ``sparse_posture_edit`` is the robot-aware form: joint limits on q + F ρ and the collision
@@ -37,7 +43,7 @@ from kinesynth.robots.model import Robot
 from kinesynth.solvers import rows
 from kinesynth.solvers.linearisation import ACTIVATION, LINEARISATION_BUFFER
 from kinesynth.solvers.posture import PostureResult, apply_edit
-from kinesynth.solvers.qp import BACKENDS, QPProblem, RowBlock, Status, WorkspaceCache, solve
+from kinesynth.solvers.qp import BACKENDS, QPProblem, QPResult, RowBlock, Status, WorkspaceCache, solve
 from kinesynth.validation import FloatArray, check_array, check_choice, check_nonnegative, check_posture
 
 __all__ = [
@@ -54,6 +60,11 @@ __all__ = [
 REGULARISATION = 1e-9
 #: A coefficient is in the support when |ρ_k| exceeds this, relative to max(1, max |ρ|).
 SUPPORT_TOLERANCE = 1e-9
+#: With more than this many primitives per value, the QP is solved on a working set of primitives.
+WORKING_SET_RATIO = 2
+#: A primitive outside the working set violates its optimality condition |F_kᵀw| ≤ λ by more than this,
+#: relative to max(1, λ), before it joins the set.
+KKT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -97,56 +108,126 @@ def bound(value: ArrayLike | None, n: int, name: str, default: float) -> FloatAr
     return array
 
 
-def split_problem(
-    p: FloatArray,
-    F: FloatArray,
-    lam: float,
-    lower: FloatArray,
-    upper: FloatArray,
-    value_rows: Sequence[RowBlock],
-) -> QPProblem:
-    """The QP of the module docstring in x = [ρ⁺; ρ⁻]; ``value_rows`` are blocks over v = Fρ (n columns)."""
+def value_blocks(lower: FloatArray, upper: FloatArray, value_rows: Sequence[RowBlock]) -> list[RowBlock]:
+    """The rows over the value v = Fρ (n columns, dense): the finite bounds on v, then ``value_rows``."""
+    n = len(lower)
+    blocks = []
+    bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+    if len(bounded):
+        blocks.append(
+            RowBlock(np.eye(n)[bounded], lower[bounded], upper[bounded], [f"value[{i}]" for i in bounded])
+        )
+    for block in value_rows:
+        if block.shape[0]:
+            A = block.A.toarray() if block.sparse else block.A
+            blocks.append(RowBlock(A, block.lower, block.upper, block.names))
+    return blocks
+
+
+def split_problem(p: FloatArray, F: FloatArray, lam: float, blocks: Sequence[RowBlock]) -> QPProblem:
+    """The QP of the module docstring in x = [ρ⁺; ρ⁻]; ``blocks`` are rows over v = Fρ (``value_blocks``)."""
     k = F.shape[1]
-    D = np.hstack([np.eye(k), -np.eye(k)])
-    FD = F @ D
+    FD = np.hstack([F, -F])
     gram = FD.T @ FD
     epsilon = REGULARISATION * max(float(np.max(np.sum(F * F, axis=0), initial=0.0)), 1.0)
     P = 2.0 * gram + 2.0 * epsilon * np.eye(2 * k)
     q = lam - 2.0 * FD.T @ p
-    # x ≥ 0 written as −x ≤ 0: at the optimum most of these rows are active, and an active-set warm start
-    # (DAQP's) marks a previously active row as active at its upper bound.
+    # x ≥ 0 written as −x ≤ 0: at the optimum most of these rows are active.
     sign = -np.eye(2 * k)
-    blocks = [RowBlock(sign, -np.inf, 0.0, "coefficient_sign", pattern=sign != 0)]
-    bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
-    if len(bounded):
-        blocks.append(RowBlock(FD[bounded], lower[bounded], upper[bounded], [f"value[{i}]" for i in bounded]))
-    for block in value_rows:
-        if block.shape[0]:
-            A = block.A.toarray() if block.sparse else block.A
-            blocks.append(RowBlock(A @ FD, block.lower, block.upper, block.names))
-    return QPProblem(P, q, blocks)
+    rows = [RowBlock(sign, -np.inf, 0.0, "coefficient_sign", pattern=sign != 0)]
+    rows += [RowBlock(block.A @ FD, block.lower, block.upper, block.names) for block in blocks]
+    return QPProblem(P, q, rows)
 
 
-def finish(p: FloatArray, F: FloatArray, lam: float, problem: QPProblem, result: object) -> SparseProjection:
-    """The projection from a QP result; raises ``InfeasibleError`` naming the conflicting rows."""
-    k = F.shape[1]
-    if result.status != Status.SOLVED:
-        conflicts = tuple(result.conflicts)
-        raise InfeasibleError(
-            f"sparse projection: no coefficients satisfy the bounds on F ρ (QP {result.status}); "
-            f"conflicting rows: {', '.join(conflicts) or 'not identified'}",
-            conflicts,
-        )
-    x = np.asarray(result.x, dtype=float)
-    rho = x[:k] - x[k:]
+def projection(
+    p: FloatArray, F: FloatArray, lam: float, rho: FloatArray, result: QPResult, iterations: int
+) -> SparseProjection:
+    """The ``SparseProjection`` of coefficients ρ (K,) found by the QP ``result``."""
     value = F @ rho
     scale = max(1.0, float(np.abs(rho).max(initial=0.0)))
     support = np.flatnonzero(np.abs(rho) > SUPPORT_TOLERANCE * scale)
     objective = float(np.sum((p - value) ** 2) + lam * np.abs(rho).sum())
     active = tuple(name for name in result.active if not name.startswith("coefficient_sign"))
-    return SparseProjection(
-        rho, value, support, objective, lam, str(result.status), int(result.iterations), active
+    return SparseProjection(rho, value, support, objective, lam, str(result.status), iterations, active)
+
+
+def infeasible(result: QPResult) -> InfeasibleError:
+    conflicts = tuple(result.conflicts)
+    return InfeasibleError(
+        f"sparse projection: no coefficients satisfy the bounds on F ρ (QP {result.status}); "
+        f"conflicting rows: {', '.join(conflicts) or 'not identified'}",
+        conflicts,
     )
+
+
+def solve_all(
+    p: FloatArray,
+    F: FloatArray,
+    lam: float,
+    blocks: Sequence[RowBlock],
+    backend: str,
+    cache: WorkspaceCache | None,
+) -> SparseProjection:
+    """The split QP over every primitive; raises ``InfeasibleError`` naming the conflicting rows."""
+    k = F.shape[1]
+    result = solve(split_problem(p, F, lam, blocks), backend, cache)
+    if result.status != Status.SOLVED:
+        raise infeasible(result)
+    return projection(p, F, lam, result.x[:k] - result.x[k:], result, result.iterations)
+
+
+def solve_working_set(
+    p: FloatArray,
+    F: FloatArray,
+    lam: float,
+    blocks: Sequence[RowBlock],
+    backend: str,
+    cache: WorkspaceCache | None,
+) -> SparseProjection | None:
+    """The split QP on a working set W of 2n primitives (``None`` when it does not settle: a restricted QP
+    is infeasible, or no slot is free, or it takes more than ``max_rounds``; the full QP then answers).
+
+    W starts with the 2n primitives most correlated with p (|F_kᵀp|). After solving on W, with y_v the
+    multipliers of the value rows C v ∈ [l, u], the gradient of the smooth part at the solution is
+    Fᵀw with w = 2(Fρ − p) + Cᵀy_v, and ρ_k = 0 is optimal for a primitive k outside W exactly when
+    |F_kᵀw| ≤ λ (the KKT condition of the split QP's coefficients x_k⁺ = x_k⁻ = 0). The worst violators
+    take the slots of W whose coefficient is zero, and the QP is solved again; when no primitive violates
+    its condition the restricted solution is the full problem's. W keeps its size, so that every round is
+    warm-started from the previous round's active set (the shape of the QP does not change).
+    """
+    n, k = F.shape
+    size = min(k, WORKING_SET_RATIO * n)
+    C = np.vstack([block.A for block in blocks]) if blocks else np.zeros((0, n))
+    slots = np.argsort(-np.abs(F.T @ p), kind="stable")[:size]
+    cache = WorkspaceCache() if cache is None else cache
+    iterations = 0
+    for _ in range(max_rounds(k, n)):
+        result = solve(split_problem(p, F[:, slots], lam, blocks), backend, cache)
+        iterations += result.iterations
+        if result.status != Status.SOLVED:
+            return None
+        coefficients = result.x[:size] - result.x[size:]
+        rho = np.zeros(k)
+        rho[slots] = coefficients
+        w = 2.0 * (F @ rho - p) + C.T @ result.y[2 * size :]
+        violation = np.abs(F.T @ w) - lam - KKT_TOLERANCE * max(1.0, lam)
+        violation[slots] = -np.inf
+        entering = np.argsort(-violation, kind="stable")[:size]
+        entering = entering[violation[entering] > 0.0]
+        if not len(entering):
+            return projection(p, F, lam, rho, result, iterations)
+        scale = max(1.0, float(np.abs(coefficients).max(initial=0.0)))
+        free = np.flatnonzero(np.abs(coefficients) <= SUPPORT_TOLERANCE * scale)
+        if not len(free):
+            return None
+        entering = entering[: len(free)]
+        slots[free[: len(entering)]] = entering
+    return None
+
+
+def max_rounds(k: int, n: int) -> int:
+    """Rounds of the working set before the full QP takes over (each brings at least one violator in)."""
+    return 10 + 4 * k // max(n, 1)
 
 
 def sparse_projection(
@@ -181,8 +262,12 @@ def sparse_projection(
         if not feasible:
             raise InfeasibleError("sparse projection: no primitives, and F ρ = 0 is outside the bounds")
         return SparseProjection(np.zeros(0), value, np.zeros(0, dtype=int), float(p @ p), lam, "solved", 0)
-    problem = split_problem(p, F, lam, low, up, value_rows)
-    return finish(p, F, lam, problem, solve(problem, backend, cache))
+    blocks = value_blocks(low, up, value_rows)
+    if F.shape[1] > WORKING_SET_RATIO * n:
+        found = solve_working_set(p, F, lam, blocks, backend, cache)
+        if found is not None:
+            return found
+    return solve_all(p, F, lam, blocks, backend, cache)
 
 
 def sparse_projection_path(
