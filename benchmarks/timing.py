@@ -22,8 +22,11 @@ ratio of raw TOPP-RA's output at our check points (1 = at the limit), the excess
 from __future__ import annotations
 
 import argparse
+import functools
 import gc
+import itertools
 import statistics
+import sys
 import time
 from collections.abc import Callable, Sequence
 
@@ -185,5 +188,72 @@ def projection_benchmark(quick: bool) -> None:
         )
 
 
+JERK_ROBOTS = ("isac_arm", "ur5", "panda")
+JERK_PATHS = {"point-to-point": 2, "5 waypoints": 5}
+
+
+def ruckig_duration(robot: ks.Robot, points: np.ndarray, columns: list[int]) -> float:
+    """Ruckig (phase-synchronised: straight lines in joint space), rest to rest through each waypoint in
+    turn: the community version plans between two states, so it stops at every waypoint."""
+    from ruckig import InputParameter, Result, Ruckig, Synchronization
+    from ruckig import Trajectory as RuckigTrajectory
+
+    n = len(columns)
+    otg, total = Ruckig(n), 0.0
+    for a, b in itertools.pairwise(points):
+        inp = InputParameter(n)
+        inp.current_position, inp.target_position = a.tolist(), b.tolist()
+        inp.current_velocity = inp.current_acceleration = [0.0] * n
+        inp.target_velocity = inp.target_acceleration = [0.0] * n
+        inp.max_velocity = robot.velocity_limit[columns].tolist()
+        inp.max_acceleration = robot.acceleration_limit[columns].tolist()
+        inp.max_jerk = robot.jerk_limit[columns].tolist()
+        inp.synchronization = Synchronization.Phase
+        trajectory = RuckigTrajectory(n)
+        if otg.calculate(inp, trajectory) not in (Result.Working, Result.Finished):
+            return float("nan")
+        total += trajectory.duration
+    return total
+
+
+def jerk_benchmark(quick: bool) -> None:
+    """Durations and solve times on the same paths: TOPP-RA + box filter (max_jerk), the jerk-limited NLP,
+    and Ruckig (exact same path only point-to-point; through waypoints it stops at each one)."""
+    repeats = 1 if quick else 3
+    print(f"\njerk-limited timing (robot.jerk_limit), seeded random paths, median of {repeats}\n")
+    print("| robot | path | TOPP-RA (s) | TOPP-RA + box (s, ms) | jerk NLP (s, ms) | Ruckig (s, ms) |")
+    print("|---|---|---:|---:|---:|---:|")
+    for name in JERK_ROBOTS:
+        robot = ks.load_robot(name)
+        joints = [joint for joint in robot.joint_names if "finger" not in joint]
+        columns = [robot.joint_index(joint) for joint in joints]
+        rng = np.random.default_rng(SEED)
+        lower, upper = np.maximum(robot.lower[columns], -2.5), np.minimum(robot.upper[columns], 2.5)
+        for label, count in JERK_PATHS.items():
+            points = rng.uniform(lower, upper, size=(count, len(columns)))
+            motion = ks.Trajectory(np.arange(float(count)), points, joints)
+            jerk = robot.jerk_limit[columns]
+            cells = []
+            for call in (
+                functools.partial(ks.time_parameterize, robot, motion, max_jerk=jerk),
+                functools.partial(ks.time_parameterize, robot, motion, mode="jerk_limited"),
+                functools.partial(ruckig_duration, robot, points, columns),
+            ):
+                times, value = [], None
+                for _ in range(repeats):
+                    start = time.perf_counter()
+                    try:
+                        value = call()
+                    except ks.KinesynthError as err:
+                        value = f"failed: {type(err).__name__}"
+                    times.append(time.perf_counter() - start)
+                duration = value.duration if isinstance(value, ks.Trajectory) else value
+                shown = duration if isinstance(duration, str) else f"{duration:.2f}"
+                cells.append(f"{shown}, {statistics.median(times) * 1e3:.0f}")
+            plain = ks.time_parameterize(robot, motion).duration
+            print(f"| {name} | {label} | {plain:.2f} | " + " | ".join(cells) + " |", flush=True)
+
+
 if __name__ == "__main__":
     main()
+    jerk_benchmark("--quick" in sys.argv)

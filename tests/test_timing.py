@@ -505,3 +505,49 @@ def test_sample_caps_are_checked_before_allocating(isac: ks.Robot, kwargs: dict)
     # issue 12 item 5: velocity_scale=1e-9 raised MemoryError (1.12 TiB); rate_hz=1e7 spent 20 s
     with pytest.raises(InvalidInputError, match=r"samples allowed.*rate_hz of at most"):
         ks.time_parameterize(isac, random_waypoints(isac, 3), **kwargs)
+
+
+def test_jerk_limited_timing_stays_on_the_path_within_all_three_limits(isac: ks.Robot) -> None:
+    # issue 18 item 2. Tolerances: positions within 1e-6 of the path at the reported path parameters;
+    # finite differences of the samples (averages of the continuous derivatives) within the limits
+    # up to VERIFY_RTOL; the first and last three samples are left out of the jerk (np.gradient is
+    # one-sided there).
+    w = random_waypoints(isac, 1, 5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = time_parameterize_detailed(isac, w, mode="jerk_limited")
+    out = result.trajectory
+    assert result.method == "jerk_limited" and result.jerk is not None
+    np.testing.assert_allclose(
+        JointPath(w, smooth=True)(result.path_positions), out.positions, rtol=0, atol=1e-6
+    )
+    assert np.all(np.diff(result.path_positions) >= -1e-12)  # forward along the path
+    rv, ra = fd_ratios(isac, out)
+    assert rv <= 1 + RTOL and ra <= 1 + RTOL
+    jerk = np.abs(fd_jerk(out))[3:-3] / isac.jerk_limit
+    assert jerk.max() <= 1 + RTOL
+    for array in (out.velocities("exact"), out.accelerations("exact")):
+        assert np.all(array[[0, -1]] == 0.0)
+    # the acceleration is continuous: no jump at the start as TOPP-RA's has
+    assert np.max(np.abs(out.accelerations("exact")[1])) < 0.2 * np.max(isac.acceleration_limit)
+    assert out.duration >= result.toppra_duration - 1e-9  # TOPP-RA is the jerk-free optimum
+
+
+def test_a_failed_jerk_limited_solve_names_the_binding_joint_and_place(
+    isac: ks.Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from kinesynth.solvers.timing import jerk_limited
+
+    options = dict(jerk_limited.IPOPT_OPTIONS, **{"ipopt.max_iter": 2})
+    monkeypatch.setattr(jerk_limited, "IPOPT_OPTIONS", options)
+    with pytest.raises(InfeasibleError, match=r"limit of joint '.+' at path position s=.*% along the path"):
+        ks.time_parameterize(isac, random_waypoints(isac, 1, 5), mode="jerk_limited", max_jerk=5.0)
+
+
+def test_every_robot_has_a_jerk_limit() -> None:
+    for name in ks.list_robots():
+        robot = ks.load_robot(name)
+        assert robot.jerk_limit.shape == (robot.nq,) and np.all(robot.jerk_limit > 0)
+    panda = ks.load_robot("panda")
+    arm = [panda.joint_index(f"panda_joint{i}") for i in range(1, 8)]
+    np.testing.assert_array_equal(panda.jerk_limit[arm], 7500.0)

@@ -21,6 +21,9 @@ from kinesynth.robots.skin import TactileSkin, build_skin
 #: Default acceleration limit rule: a joint reaches its velocity limit in this time (s), that is
 #: a_max = v_max / ACCELERATION_RISE_TIME. URDFs carry no acceleration limits; robots override it.
 ACCELERATION_RISE_TIME = 0.2
+#: Default jerk limit rule: a joint reaches its acceleration limit in this time (s), that is
+#: j_max = a_max / JERK_RISE_TIME (rad/s³). URDFs carry no jerk limits; robots override it (panda).
+JERK_RISE_TIME = 0.05
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,7 @@ class Robot:
         info: RobotInfo,
         velocity_override: Mapping[str, float] | None = None,
         acceleration_override: Mapping[str, float] | None = None,
+        jerk_override: Mapping[str, float] | None = None,
     ) -> None:
         """``configurations``: named full configurations (base included); ``*_override``: per joint
         name, or ``"*"`` for every joint, a limit replacing the URDF's (velocity) or the default rule."""
@@ -69,6 +73,9 @@ class Robot:
         self.acceleration_limit = override(
             self.joint_names, default_acceleration_limit(velocity), acceleration_override
         )
+        self.jerk_limit = override(
+            self.joint_names, np.asarray(self.acceleration_limit) / JERK_RISE_TIME, jerk_override
+        )
         floating = model.joints[1].nq == 7 if model.njoints > 1 else False
         neutral = configurations["neutral"]
         self.base_pose = np.array(neutral[:7]) if floating else None
@@ -82,6 +89,7 @@ class Robot:
             self.velocity_limit,
             self.effort_limit,
             self.acceleration_limit,
+            self.jerk_limit,
         ):
             array.setflags(write=False)
 

@@ -40,6 +40,7 @@ class RobotSpec:
     standing: str | None = None
     acceleration_limit: dict[str, float] = field(default_factory=dict)
     velocity_limit: dict[str, float] = field(default_factory=dict)
+    jerk_limit: dict[str, float] = field(default_factory=dict)
     in_project: bool = False
     feet: tuple[str, ...] = ()
 
@@ -48,6 +49,9 @@ class RobotSpec:
 PANDA_ACCELERATION = {
     f"panda_joint{i + 1}": a for i, a in enumerate([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
 }
+# Panda jerk limits: Franka Emika's published joint limits, 7,500 rad/s^3 for each arm joint (the
+# fingers keep the default rule).
+PANDA_JERK = {f"panda_joint{i + 1}": 7500.0 for i in range(7)}
 # iCub's URDF carries a placeholder of 100 rad/s; its motors reach about 10 rad/s at the joints.
 ICUB_VELOCITY = 10.0
 
@@ -117,6 +121,7 @@ BUILTINS: dict[str, RobotSpec] = {
             False,
             30,
             acceleration_limit=PANDA_ACCELERATION,
+            jerk_limit=PANDA_JERK,
         ),
         RobotSpec(
             "isac_arm",
@@ -319,4 +324,12 @@ def build_robot(spec: RobotSpec, urdf: Path, srdf: Path | None, package_dirs: li
         spec.skin_count,
         spec.feet,
     )
-    return Robot(model, collision, references, robot_info, spec.velocity_limit, spec.acceleration_limit)
+    return Robot(
+        model,
+        collision,
+        references,
+        robot_info,
+        spec.velocity_limit,
+        spec.acceleration_limit,
+        spec.jerk_limit,
+    )

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from kinesynth.errors import InfeasibleError, InvalidInputError
 from kinesynth.robots.model import Robot
 from kinesynth.solvers.jerk import acceleration_spread, box_smooth, box_window, finite_difference_jerk
+from kinesynth.solvers.timing.jerk_limited import joint_jerk, solve_jerk_limited
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
 from kinesynth.solvers.timing.path import GRID_MAX_POINTS, make_grid
 from kinesynth.solvers.timing.problem import TimingProblem, build_problem, jerk_limits, warn
@@ -22,8 +23,10 @@ from kinesynth.solvers.timing.verification import (
     LimitCheck,
     check_sample_count,
     kinematic_stretch,
+    limit_check,
     measure,
     measure_law,
+    require_within,
     torque_stretch,
     verify,
     where,
@@ -53,6 +56,8 @@ class TimingResult:
     ``grid``: the final (refined) TOPP-RA grid; ``path_speed``: TOPP-RA's ṡ at its points, before the
     stretch (None for the fallback). ``path_positions``: the path parameter s of every output sample
     (None after jerk smoothing, which leaves the path). ``refinement_rounds``: grid refinement rounds.
+    ``jerk``: the worst verified jerk ratio (mode ``"jerk_limited"``; None otherwise). For that mode
+    ``toppra_duration``, ``grid`` and ``path_speed`` are those of the TOPP-RA warm start.
     """
 
     trajectory: Trajectory
@@ -73,6 +78,7 @@ class TimingResult:
     path_speed: FloatArray | None
     path_positions: FloatArray | None
     refinement_rounds: int
+    jerk: LimitCheck | None = None
 
     @property
     def worst_ratio(self) -> float:
@@ -105,6 +111,57 @@ def _repair_warning(problem: TimingProblem, refined: Refined, needed: float) -> 
     )
 
 
+def _jerk_limited(problem: TimingProblem, start: float, grid: FloatArray, jerk: FloatArray) -> TimingResult:
+    """Mode ``"jerk_limited"``: TOPP-RA (refined) as the warm start, the casadi NLP, verification of v, a
+    and jerk at the check points, rounding to whole output periods (a uniform slowdown, >= 1)."""
+    refined = refine(problem, grid)
+    law: Any = solve_jerk_limited(problem, jerk, refined.law)
+    factor, needed = 1.0, 1.0
+    for _ in range(_REPAIR_ROUNDS):
+        measured = measure_law(problem, law)
+        q3 = joint_jerk(problem.path, law.base if isinstance(law, Stretched) else law, measured.times, factor)
+        k = max(kinematic_stretch(problem, measured), float(np.max(np.abs(q3) / jerk)) ** (1.0 / 3.0))
+        if factor > 1.0 and k <= 1.0 + 1e-9:
+            break
+        needed *= max(k, 1.0)
+        law = _round_to_period(law, max(k, 1.0), problem.period, len(problem.names))
+        factor = law.factor
+    if needed > 1.0 + REPAIR_WARNING:
+        warn(
+            f"the jerk-limited timing exceeds the limits between its nodes; slowed down uniformly by {needed:.4g}"
+        )
+    velocity, acceleration, _ = verify(problem, measured, start)
+    jerk_check = limit_check("jerk", q3, jerk, measured.times, problem.names, start)
+    require_within([jerk_check])
+    sample_times = np.arange(round(law.duration / problem.period) + 1) * problem.period
+    at = np.minimum(np.searchsorted(measured.times, sample_times), measured.times.size - 1)
+    positions, velocities, accelerations = measured.q[at], measured.qd[at], measured.qdd[at]
+    positions[0], positions[-1] = problem.path.points[0], problem.path.points[-1]
+    velocities[[0, -1]] = accelerations[[0, -1]] = 0.0  # exactly at rest (the NLP's end conditions)
+    trajectory = Trajectory(start + sample_times, positions, problem.names, velocities, accelerations)
+    return TimingResult(
+        trajectory=trajectory,
+        method="jerk_limited",
+        duration=trajectory.duration,
+        grid_size=int(refined.grid.size),
+        velocity=velocity,
+        acceleration=acceleration,
+        torque=None,
+        jerk_before=float(np.max(np.abs(finite_difference_jerk(problem.period, positions)))),
+        jerk_after=None,
+        smoothing_window=None,
+        smoothing_deviation=None,
+        stretch=float(factor),
+        toppra_duration=refined.law.duration,
+        fallback_reason=None,
+        grid=refined.grid,
+        path_speed=refined.law.sd,
+        path_positions=measured.s[at],
+        refinement_rounds=refined.rounds,
+        jerk=jerk_check,
+    )
+
+
 def time_parameterize_detailed(
     robot: Robot,
     motion: object,
@@ -126,9 +183,17 @@ def time_parameterize_detailed(
     sample it first to follow its interpolated path) or an array (K, robot.nq). The output has the
     input's joints, starts at the input's start time (0 for an array), at rest, and is sampled every
     1 / ``rate_hz`` s up to its end, also at rest. ``torque``: also limit joint torques (RNEA,
-    fixed-base robots only). ``mode``: ``"time_optimal"`` or ``"keep_timing"``. ``fallback``: None (raise
-    ``InfeasibleError`` when TOPP-RA fails) or ``"scale"``. ``grid_points``: TOPP-RA grid size (None:
-    automatic). ``max_jerk``: bound (rad/s³; scalar or per joint) for the smoothing pass (None: no pass).
+    fixed-base robots only). ``mode``: ``"time_optimal"``, ``"keep_timing"`` or ``"jerk_limited"`` (the path
+    followed exactly, time-optimal under velocity, acceleration and jerk limits: a casadi NLP solved with
+    IPOPT, warm-started from TOPP-RA; :mod:`kinesynth.solvers.timing.jerk_limited`). ``fallback``: None
+    (raise ``InfeasibleError`` when TOPP-RA fails) or ``"scale"``. ``grid_points``: starting TOPP-RA grid
+    size (None: from the path's geometry). ``max_jerk`` (rad/s³; scalar or per joint): in
+    ``"jerk_limited"`` mode the jerk limit (default ``robot.jerk_limit``), otherwise the bound of the
+    smoothing pass (None: no pass).
+
+    The trajectory carries its timing law's exact velocities and accelerations; at the first and last
+    sample both are zero (at rest; TOPP-RA's acceleration jumps there from zero, the jerk-limited law's
+    is continuous).
     """
     problem, start = build_problem(
         robot, motion, velocity_scale, acceleration_scale, torque, effort_scale, rate_hz, mode
@@ -138,6 +203,14 @@ def time_parameterize_detailed(
         raise InvalidInputError(f"fallback must be None or 'scale', got {fallback!r}")
     grid = make_grid(problem.path, grid_points)  # type: ignore[arg-type]
     period = problem.period
+    if mode == "jerk_limited":
+        if fallback is not None:
+            raise InvalidInputError(
+                "fallback='scale' does not apply to mode='jerk_limited'; pass fallback=None"
+            )
+        columns = [problem.robot.joint_names.index(name) for name in problem.names]
+        jerk = jerk_limit if jerk_limit is not None else np.asarray(problem.robot.jerk_limit)[columns]
+        return _jerk_limited(problem, start, grid, jerk)
 
     reason = None
     toppra_duration: float | None = None

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import toppra
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from kinesynth.errors import InvalidInputError
 from kinesynth.validation import check_count
@@ -31,7 +31,10 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
     A toppra geometric path: ``path(s, order)`` for order 0, 1, 2 (positions, p', p'').
     """
 
-    def __init__(self, waypoints: ArrayLike) -> None:
+    def __init__(self, waypoints: ArrayLike, smooth: bool = False) -> None:
+        """``smooth``: a C² cubic spline (SciPy ``CubicSpline``, not-a-knot) instead of PCHIP, for timing
+        with a jerk limit: PCHIP's p'' jumps at the waypoints, so the joint acceleration would jump there
+        (unbounded jerk) unless the motion stopped at each one; the spline may overshoot between them."""
         w = np.asarray(waypoints, dtype=np.float64)
         steps = np.linalg.norm(np.diff(w, axis=0), axis=1)
         if w.ndim != 2 or w.shape[0] < 2 or not np.all(steps > 0):
@@ -39,7 +42,9 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         self.points = w
         self.knots = np.concatenate([[0.0], np.cumsum(steps)])
         self.length = float(self.knots[-1])
-        self._pchip = PchipInterpolator(self.knots, w, axis=0)
+        self._pchip = (
+            CubicSpline(self.knots, w, axis=0) if smooth else PchipInterpolator(self.knots, w, axis=0)
+        )
         self._orders = (self._pchip, self._pchip.derivative(1), self._pchip.derivative(2))
 
     def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
@@ -68,6 +73,11 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         p1 = (3.0 * c0 * tau + 2.0 * c1) * tau + c2
         p2 = 6.0 * c0 * tau + 2.0 * c1
         return p, p1, p2
+
+    def third(self, s: FloatArray) -> FloatArray:
+        """The third derivative (len(s), n): constant on each PCHIP piece (right limits at waypoints)."""
+        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)
+        return 6.0 * self._pchip.c[0, i]
 
     def curvature_bound(self) -> FloatArray:
         """max_j |p''_j| on each waypoint interval (p'' of a cubic piece is linear: its ends)."""

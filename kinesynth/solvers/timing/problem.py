@@ -21,7 +21,7 @@ from kinesynth.trajectory import Trajectory, check_rate
 
 FloatArray = NDArray[np.float64]
 
-MODES = ("time_optimal", "keep_timing")
+MODES = ("time_optimal", "keep_timing", "jerk_limited")
 
 
 _PACKAGE = __name__.rpartition(".")[0]
@@ -217,6 +217,11 @@ def build_problem(
         raise InvalidInputError(f"torque must be True or False, got {torque!r}")
     dynamics = effort = None
     effort_scale = _scale(effort_scale, "effort_scale")
+    if torque and mode == "jerk_limited":
+        raise InvalidInputError(
+            "mode='jerk_limited' limits velocity, acceleration and jerk; torque=True is not supported with it "
+            "(use mode='time_optimal' with torque=True and max_jerk= for the smoothing pass)"
+        )
     if torque:
         if robot.has_floating_base:
             raise InvalidInputError(
@@ -243,7 +248,7 @@ def build_problem(
             f"the motion has no extent: all {waypoints.shape[0]} waypoints are the same posture; "
             "time_parameterize needs at least two distinct waypoints"
         )
-    path = JointPath(waypoints[keep])
+    path = JointPath(waypoints[keep], smooth=mode == "jerk_limited")
     demo = None
     if mode == "keep_timing":
         if times is None:

@@ -142,7 +142,7 @@ def where(problem: TimingProblem, s: float) -> str:
     return f"{fraction:.0f}% along the path, between waypoints {a} and {b}"
 
 
-def _check(
+def limit_check(
     kind: str, values: FloatArray, limit: FloatArray, times: FloatArray, names: Sequence[str], offset: float
 ) -> LimitCheck:
     ratio = np.abs(values) / limit[None, :]
@@ -153,18 +153,23 @@ def _check(
 def verify(
     problem: TimingProblem, m: Measured, offset: float
 ) -> tuple[LimitCheck, LimitCheck, LimitCheck | None]:
-    velocity = _check("velocity", m.qd, problem.velocity, m.times, problem.names, offset)
-    acceleration = _check("acceleration", m.qdd, problem.acceleration, m.times, problem.names, offset)
+    velocity = limit_check("velocity", m.qd, problem.velocity, m.times, problem.names, offset)
+    acceleration = limit_check("acceleration", m.qdd, problem.acceleration, m.times, problem.names, offset)
     torque = None
     if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
-        torque = _check(
+        torque = limit_check(
             "torque", m.gravity + m.dynamic, problem.effort, m.times, problem.effort_names, offset
         )
-    failed = [c for c in (velocity, acceleration, torque) if c is not None and c.ratio > 1.0 + VERIFY_RTOL]
+    require_within([velocity, acceleration, torque])
+    return velocity, acceleration, torque
+
+
+def require_within(checks: Sequence[LimitCheck | None]) -> None:
+    """Raise the InfeasibleError naming every check over 1 + VERIFY_RTOL."""
+    failed = [c for c in checks if c is not None and c.ratio > 1.0 + VERIFY_RTOL]
     if failed:
         raise InfeasibleError(
             "the timed trajectory fails verification against the limits (relative tolerance "
             f"{VERIFY_RTOL:g}): " + "; ".join(map(str, failed)),
             conflicts=tuple(f"{c.kind}:{c.joint}" for c in failed),
         )
-    return velocity, acceleration, torque
