@@ -5,17 +5,18 @@ Examples come from the simulated teacher (kinesynth.synthesis.demonstrations) on
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
+import json
+import time
 import warnings
 
 import numpy as np
 import pytest
 from scipy.interpolate import RBFInterpolator
 
-from kinesynth.errors import InvalidInputError, KinesynthError, KinesynthWarning
-from kinesynth.synthesis import verbs as verbs_module
+from kinesynth.errors import InvalidInputError, KinesynthWarning
 from kinesynth.synthesis.demonstrations import APPENDIX_A, Demonstrator, thesis_adverbs
+from kinesynth.synthesis.kernels import KERNELS, kernel_values
 from kinesynth.synthesis.segmentation import (
     ChainKinematics,
     SegmentationSettings,
@@ -23,19 +24,8 @@ from kinesynth.synthesis.segmentation import (
     keytime_grid,
     segment,
 )
-from kinesynth.synthesis.verbs import KERNELS, Verb, VerbFileError, kernel_values
+from kinesynth.synthesis.verbs import Verb, VerbFileError
 from kinesynth.trajectory import Trajectory
-
-
-def _has(module: str) -> bool:
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ModuleNotFoundError:
-        return False
-
-
-HAS_TRAJECTORY_PROJECTION = _has("kinesynth.solvers.trajectory_projection")
-HAS_POSTURE_PROJECTION = _has("kinesynth.solvers.posture")
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +113,7 @@ def reference_thesis(verb: Verb, query: np.ndarray) -> np.ndarray:
 def test_vectorised_encoding_equals_the_per_index_formulas(teacher: Demonstrator, reach, kernel: str) -> None:
     examples, adverbs = reach
     query = thesis_adverbs("reach", [[7, 45, 80], [12, 30, 110], [6, 38, 100]])
-    thesis = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200)
+    thesis = quiet_fit(examples, adverbs, robot=teacher.robot, kernel=kernel, num_points=200, mode="thesis")
     np.testing.assert_allclose(thesis.evaluate(query)[0], reference_thesis(thesis, query), atol=1e-9)
     if kernel == "bspline":
         return  # not a SciPy kernel
@@ -164,7 +154,14 @@ def test_leave_one_out_generalisation_for_reach(teacher: Demonstrator) -> None:
     inside, corner = [], []
     for i in range(len(adverbs)):
         keep = [j for j in range(len(adverbs)) if j != i]
-        verb = quiet_fit([truth[j] for j in keep], adverbs[keep], robot=teacher.robot, num_points=300)
+        verb = quiet_fit(
+            [truth[j] for j in keep],
+            adverbs[keep],
+            robot=teacher.robot,
+            num_points=300,
+            kernel="gaussian",
+            mode="thesis",
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", KinesynthWarning)  # the corners are outside the hull
             free = verb.generate(adverbs[i], 100.0, project=False)
@@ -244,27 +241,48 @@ def test_segmentation_of_fast_recordings_matches_the_full_rate_peaks(teacher: De
 
 
 # ----------------------------------------------------------------------------------------- selection
-def test_an_extra_curl_is_dropped_and_reported(teacher: Demonstrator) -> None:
+def test_an_extra_curl_is_dropped_by_the_thesis_alignment_and_kept_by_matching(teacher: Demonstrator) -> None:
     """Five takes of a two-curl motion, labelled by an intended tempo; in take 3 the teacher curls
-    three times. That take has one more keytime and is dropped, with its reason."""
+    three times. The thesis alignment drops that take (one more keytime), with its reason. The matched
+    alignment registers it: its third curl's centroid maximum stands out by only a quarter of the
+    centroid range (0.4 of the reference's typical maximum, under MAX_MISMATCH), it is left out of the
+    keytime set, the take is kept and reproduced at its adverbs."""
     reps = [2, 2, 2, 3, 2]
     takes = [teacher.demonstrate("bicep_curl", [[n]], seed=10 + i)[0] for i, n in enumerate(reps)]
     tempo = np.array([[0.8], [0.9], [1.0], [1.1], [1.2]])
-    with pytest.warns(KinesynthWarning, match="1 of 5 examples dropped"):
-        verb = Verb.fit(takes, tempo, robot=teacher.robot)
+    with pytest.warns(KinesynthWarning) as record:
+        verb = Verb.fit(takes, tempo, robot=teacher.robot, alignment="thesis")
+    messages = [str(w.message) for w in record]
+    assert any("1 of 5 examples dropped" in m for m in messages)
+    assert any("does not reproduce 1 of 5 examples" in m and "example 3 (dropped)" in m for m in messages)
     assert verb.report.kept == (0, 1, 2, 4)
     assert [i for i, _ in verb.report.dropped] == [3]
     reason = verb.report.dropped[0][1]
     assert "example 3 has 5 keytimes" in reason and "have 4" in reason
     assert verb.report.keytime_counts == (4, 4, 4, 5, 4)
     assert "dropped example 3" in str(verb.report)
+    assert verb.report.not_reproduced == (3,)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", KinesynthWarning)  # nothing dropped, every example reproduced
+        matched = Verb.fit(takes, tempo, robot=teacher.robot)
+    report = matched.report
+    assert report.kept == (0, 1, 2, 3, 4) and report.num_keytimes == 4 and report.alignment == "matched"
+    # the third curl stands out by a quarter of the range, the reference's typical maximum by 0.63
+    assert 0.35 < report.mismatch[3] < 0.45 and max(report.mismatch[i] for i in (0, 1, 2, 4)) < 0.05
+    assert max(report.example_rms) <= 1e-3 and not report.not_reproduced
+    # take 3's shared keytimes are two of its three maxima, each within a sample of a found maximum
+    found = verb.report.keytimes[3]
+    assert all(min(abs(k - f) for f in found) < 1e-9 for k in report.keytimes[3])
 
 
 def test_bicep_curl_repetitions_cannot_generalise(teacher: Demonstrator) -> None:
     adverbs = thesis_adverbs("bicep_curl", APPENDIX_A["bicep_curl"])
     examples = teacher.ground_truth("bicep_curl", adverbs)
     with pytest.warns(KinesynthWarning) as record:
-        verb = Verb.fit(examples, adverbs, robot=teacher.robot)
+        verb = Verb.fit(
+            examples, adverbs, robot=teacher.robot, alignment="thesis", mode="thesis", kernel="gaussian"
+        )
     messages = " ".join(str(w.message) for w in record)
     assert "4 of 5 examples dropped" in messages and "cannot generalise" in messages
     assert verb.num_examples == 1 and verb.report.kept == (4,)  # the most keytimes wins the tie
@@ -272,8 +290,13 @@ def test_bicep_curl_repetitions_cannot_generalise(teacher: Demonstrator) -> None
     with pytest.warns(KinesynthWarning, match="cannot generalise"):
         one = verb.generate([1.0], 100.0, duration=examples[0].duration, project=False)
     assert shape_rms(one, examples[0]) > 0.05  # Table 5: far from the one-curl example
-    with pytest.raises(InvalidInputError, match="augmented"):
-        quiet_fit(examples, adverbs, robot=teacher.robot, mode="augmented")
+    assert "does not reproduce 4 of 5 examples" in messages and verb.report.not_reproduced == (0, 1, 2, 3)
+    # the matched alignment cannot register different numbers of curls either: whole curls are unmatched
+    matched = quiet_fit(examples, adverbs, robot=teacher.robot)
+    assert matched.report.kept == (4,) and all(matched.report.mismatch[i] > 0.9 for i in range(4))
+    assert all(
+        "cannot be registered" in reason and "mismatch 1.00" in reason for _, reason in matched.report.dropped
+    )
 
 
 # -------------------------------------------------------------------------------------- extrapolation
@@ -388,15 +411,6 @@ def test_load_rejects_other_files(tmp_path) -> None:
 
 
 # ----------------------------------------------------------------------------------------- projection
-def test_project_without_a_projection_says_so(teacher: Demonstrator, reach, monkeypatch) -> None:
-    """As when neither kinesynth.solvers.trajectory_projection nor kinesynth.solvers.posture is installed."""
-    examples, adverbs = reach
-    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    monkeypatch.setattr(verbs_module, "_optional_attr", lambda module, name: None)
-    with pytest.raises(KinesynthError, match=r"projection is unavailable.*project=False"):
-        verb.generate(adverbs.mean(axis=0), 100.0)
-
-
 def infeasible_query(adverbs: np.ndarray) -> np.ndarray:
     return adverbs[2] + np.array([0.0, 0.3, 0.0])  # 0.3 m above the highest example: out of the limits
 
@@ -409,9 +423,6 @@ def check_feasible(robot, raw: Trajectory, motion: Trajectory) -> None:
     assert min(robot.collision_distances(x).distance.min() for x in q) >= 0.01 - 1e-3
 
 
-@pytest.mark.skipif(
-    not HAS_TRAJECTORY_PROJECTION, reason="kinesynth.solvers.trajectory_projection not available yet"
-)
 def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
     examples, adverbs = reach
     verb = quiet_fit(examples, adverbs, robot=teacher.robot)
@@ -422,20 +433,133 @@ def test_projected_generation_is_feasible(teacher: Demonstrator, reach) -> None:
     check_feasible(teacher.robot, raw, motion)
 
 
-@pytest.mark.skipif(not HAS_POSTURE_PROJECTION, reason="kinesynth.solvers.posture not available yet")
-def test_posture_projection_per_sample_without_trajectory_projection(
-    teacher: Demonstrator, reach, monkeypatch
-) -> None:
+# ----------------------------------------------------------------------------- hostile input (issue 12)
+def saved_verb(teacher: Demonstrator, reach, tmp_path) -> tuple[Verb, bytes]:
     examples, adverbs = reach
-    verb = quiet_fit(examples, adverbs, robot=teacher.robot)
-    real = verbs_module._optional_attr
-    monkeypatch.setattr(
-        verbs_module,
-        "_optional_attr",
-        lambda module, name: None if module.endswith(".trajectory") else real(module, name),
-    )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", KinesynthWarning)
-        raw = verb.generate(infeasible_query(adverbs), 20.0, project=False)
-        motion = verb.generate(infeasible_query(adverbs), 20.0, project=True)
-    check_feasible(teacher.robot, raw, motion)
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=100)
+    verb.save(tmp_path / "good.npz")
+    return verb, (tmp_path / "good.npz").read_bytes()
+
+
+def rewritten(tmp_path, good: bytes, header: dict | None = None, **arrays: np.ndarray) -> bytes:
+    """The verb file ``good`` with some header fields or arrays replaced (a well-formed archive)."""
+    (tmp_path / "in.npz").write_bytes(good)
+    with np.load(tmp_path / "in.npz", allow_pickle=False) as data:
+        content = {key: data[key] for key in data.files}
+    meta = json.loads(str(content["meta"]))
+    meta.update(header or {})
+    content.update(arrays, meta=np.array(json.dumps(meta)))
+    np.savez(tmp_path / "out.npz", **content)
+    return (tmp_path / "out.npz").read_bytes()
+
+
+def test_corrupt_verb_files_raise_verb_file_errors(teacher: Demonstrator, reach, tmp_path) -> None:
+    """Issue 12 item 8: truncated, corrupted in the middle, zip magic then garbage, plain garbage, NaN
+    coefficients, an all-zero scale, duplicate joint names: each a VerbFileError saying what is wrong."""
+    verb, good = saved_verb(teacher, reach, tmp_path)
+    middle = bytearray(good)
+    offset = good.find(b"coefficients.npy") + 300  # inside that member's data: its CRC-32 no longer matches
+    middle[offset] ^= 0xFF
+    coefficients = np.array(verb.coefficients)
+    coefficients[2, 7] = np.nan
+    joint_names = list(verb.joint_names)
+    joint_names[3] = joint_names[1]
+    cases = {
+        "truncated": (good[: len(good) // 2], "damaged or truncated"),
+        "crc": (bytes(middle), "CRC-32"),
+        "zip magic": (b"PK\x03\x04garbage", "damaged or truncated"),
+        "garbage": (b"this is no verb" * 10, "NPZ \\(zip\\) archive, this file starts with b'this'"),
+        "nan": (rewritten(tmp_path, good, coefficients=coefficients), r"'coefficients' has nan at \[2, 7\]"),
+        "zero scale": (rewritten(tmp_path, good, scale=np.zeros(3)), "'scale' has 0.0 .* must be > 0"),
+        "joints": (
+            rewritten(tmp_path, good, {"joint_names": joint_names}),
+            f"names {joint_names[1]!r} twice",
+        ),
+        "short grid": (rewritten(tmp_path, good, grid=np.array([0])), "'grid' must start at 0"),
+        "kept": (rewritten(tmp_path, good, {"report": {**verb.report.to_dict(), "kept": [0, 9]}}), "kept"),
+    }
+    for label, (content, message) in cases.items():
+        path = tmp_path / f"{label}.npz"
+        path.write_bytes(content)
+        with pytest.raises(VerbFileError, match=message) as caught:
+            Verb.load(path)
+        assert str(path) in str(caught.value) and "pickle" not in str(caught.value), label
+    loaded = Verb.load(tmp_path / "good.npz")  # the untouched file still loads
+    np.testing.assert_array_equal(loaded.coefficients, verb.coefficients)
+    with pytest.raises(InvalidInputError, match="path"):
+        Verb.load(None)
+
+
+def test_absurd_adverbs_and_sizes_are_refused_before_work(teacher: Demonstrator, reach) -> None:
+    """Issue 12 item 9: adverbs of 1e9 give an infinite extrapolated duration: a clear error naming the
+    adverbs (not OverflowError); num_points=10**7 is refused at once, saying how to stay under the cap."""
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=100)
+    for query in ([1e9] * 3, [1e300] * 3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", KinesynthWarning)
+            warnings.simplefilter("error", RuntimeWarning)  # no NumPy overflow chatter either
+            with pytest.raises(
+                InvalidInputError,
+                match=r"adverbs \[1[0-9e.+]+, .*(more than the 10,000,000 samples|eq. \(15\) overflows)",
+            ):
+                verb.generate(query, project=False)
+            with pytest.raises(InvalidInputError, match="adverbs"):
+                verb.generate_many([query], project=False)
+    start = time.perf_counter()
+    with pytest.raises(
+        InvalidInputError, match=r"num_points must be at most 100,000, got 10,000,000; .*1000"
+    ):
+        Verb.fit(examples, adverbs, robot=teacher.robot, num_points=10**7)
+    assert time.perf_counter() - start < 1.0  # checked before segmentation and allocation
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda v, a: v.generate(a, rate_hz="100", project=False), "rate_hz"),
+        (lambda v, a: v.generate(a, rate_hz=np.nan, project=False), "rate_hz"),
+        (lambda v, a: v.generate(a, duration=-1.0, project=False), "duration"),
+        (lambda v, a: v.generate(a, project="no"), "project"),
+        (lambda v, a: v.generate(["a", "b", "c"], project=False), "adverbs"),
+        (lambda v, a: v.generate([[1, 2], [3]], project=False), "adverbs"),
+        (lambda v, a: v.generate_many(a[None], duration=np.inf, project=False), "duration"),
+        (lambda v, a: v.evaluate([np.nan, 0.0, 0.0]), "adverbs"),
+        (lambda v, a: v.hull_distance("far"), "adverbs"),
+        (lambda v, a: v.nearest_in_hull(None), "adverbs"),
+        (lambda v, a: v.save(3), "path"),
+    ],
+)
+def test_every_verb_method_checks_its_arguments(teacher: Demonstrator, reach, call, message: str) -> None:
+    examples, adverbs = reach
+    verb = quiet_fit(examples, adverbs, robot=teacher.robot, num_points=50)
+    with pytest.raises(InvalidInputError, match=message):
+        call(verb, adverbs.mean(axis=0))
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"mode": None}, "mode"),
+        ({"kernel": 3}, "kernel"),
+        ({"num_points": 2.5}, "num_points"),
+        ({"num_points": "1000"}, "num_points"),
+        ({"width": np.nan}, "width"),
+        ({"smoothing": None}, "smoothing"),
+        ({"smoothing": -1.0}, "smoothing"),
+        ({"scale": [1.0, 0.0, 1.0]}, "scale"),
+        ({"scale": "minmax"}, "scale"),
+        ({"segmentation": {"prominence": 0.1}}, "segmentation"),
+        ({"keytimes": "0 1"}, "keytimes"),
+        ({"keytimes": [["a", "b"]] * 6}, r"keytimes\[0\]"),
+        ({"chain": [1, 2]}, r"chain\[0\]"),
+        ({"joint_names": ["a", "a"]}, "joint_names"),
+        ({"name": None}, "name"),
+        ({"robot": "isac_arm"}, "robot"),
+    ],
+)
+def test_fit_checks_every_argument(teacher: Demonstrator, reach, options: dict, message: str) -> None:
+    examples, adverbs = reach
+    kwargs = {"robot": teacher.robot, **options}
+    with pytest.raises(InvalidInputError, match=message):
+        Verb.fit(examples, adverbs, **kwargs)

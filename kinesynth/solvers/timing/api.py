@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinesynth.errors import InfeasibleError, InvalidInputError
-from kinesynth.robots.model import Robot
+from kinesynth.robots.model import Robot, check_robot
 from kinesynth.solvers.jerk import acceleration_spread, box_smooth, box_window, finite_difference_jerk
 from kinesynth.solvers.timing.jerk_limited import joint_jerk, solve_jerk_limited
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
@@ -195,6 +195,7 @@ def time_parameterize_detailed(
     sample both are zero (at rest; TOPP-RA's acceleration jumps there from zero, the jerk-limited law's
     is continuous).
     """
+    robot = check_robot(robot)
     problem, start = build_problem(
         robot, motion, velocity_scale, acceleration_scale, torque, effort_scale, rate_hz, mode
     )
