@@ -46,7 +46,7 @@ analysis", IEEE T-RO 34(3), 2018, through the ``toppra`` package):
 7. **Failure.** When TOPP-RA fails (an empty controllable set, or an infeasible start: the set at
    the first grid point), ``InfeasibleError`` names the path position, the grid point, the waypoints
    around it and the binding limits (the constraints with a non-zero multiplier in the smallest uniform
-   relaxation of the stage that makes it feasible, an elastic LP), and where gravity alone exceeds the
+   relaxation of the stage that makes it feasible, an elastic LP solved by the shared QP layer), and where gravity alone exceeds the
    torque limits. ``fallback="scale"`` instead slows a reference timing down uniformly until it is
    within the limits (the demonstration in keep-timing mode, else a minimum-jerk time law
    s = L(10τ³ − 15τ⁴ + 6τ⁵) over the whole path) and warns; when no uniform slowdown can help (gravity)

@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from kinesynth.errors import InfeasibleError
+from kinesynth.solvers.qp import QPProblem, RowBlock, solve
 from kinesynth.solvers.timing.laws import SPEED_CAP
 from kinesynth.solvers.timing.problem import TimingProblem
 from kinesynth.solvers.timing.verification import where
@@ -19,6 +19,9 @@ from kinesynth.solvers.timing.verification import where
 FloatArray = NDArray[np.float64]
 
 _Row = tuple[str, str, float, float, float, float, float]
+#: The QP layer's backend for the elastic LP: cvxpy (Clarabel, interior point) gives the multipliers that
+#: name the binding rows; OSQP's ADMM on a zero-Hessian LP leaves them too inexact (a run only on failure).
+DIAGNOSIS_BACKEND = "cvxpy"
 
 
 def _point_rows(problem: TimingProblem, s: float, left: bool) -> list[_Row]:
@@ -72,35 +75,45 @@ def _stage_rows(problem: TimingProblem, grid: FloatArray, i: int, next_set: Floa
 def _binding(rows: list[_Row], x_fixed: float | None) -> tuple[float, list[tuple[str, str]]]:
     """Elastic LP: min t s.t. every row holds when relaxed by t × its scale; rows with multipliers bind.
 
-    Rows without a label are hard (never relaxed)."""
-    a_ub, b_ub, owner = [], [], []
-    for k, (label, _, alpha, beta, gamma, lo, hi) in enumerate(rows):
+    An LP is a QP with a zero Hessian: it is solved by the shared QP layer (:mod:`kinesynth.solvers.qp`,
+    backend ``DIAGNOSIS_BACKEND``) over the variables (u, x, t), u = s̈ and x = ṡ² at the stage; its
+    active rows, by constraint name, are the binding limits. Rows without a label are hard (never
+    relaxed)."""
+    upper: list[tuple[list[float], float, str]] = []
+    lower: list[tuple[list[float], float, str]] = []
+    labels: dict[str, str] = {}
+    for label, cid, alpha, beta, gamma, lo, hi in rows:
         scale = max(abs(lo) if math.isfinite(lo) else 0.0, abs(hi) if math.isfinite(hi) else 0.0, 1e-12)
-        slack = -1.0 if label else 0.0
+        slack = 1.0 if label else 0.0
+        name = cid if label else "physical"
+        if label:
+            labels.setdefault(cid, label)
         if math.isfinite(hi):
-            a_ub.append([alpha / scale, beta / scale, slack])
-            b_ub.append((hi - gamma) / scale)
-            owner.append(k)
+            upper.append(([alpha / scale, beta / scale, -slack], (hi - gamma) / scale, name))
         if math.isfinite(lo):
-            a_ub.append([-alpha / scale, -beta / scale, slack])
-            b_ub.append((gamma - lo) / scale)
-            owner.append(k)
-    x_bounds = (x_fixed, x_fixed) if x_fixed is not None else (0.0, None)
-    res = linprog(
-        np.array([0.0, 0.0, 1.0]),
-        A_ub=np.array(a_ub),
-        b_ub=np.array(b_ub),
-        bounds=[(None, None), x_bounds, (0.0, None)],
-        method="highs",
+            lower.append(([alpha / scale, beta / scale, slack], (lo - gamma) / scale, name))
+    blocks = [
+        RowBlock(
+            np.array([r[0] for r in side]).reshape(-1, 3),
+            -np.inf if side is upper else np.array([r[1] for r in side]),
+            np.array([r[1] for r in side]) if side is upper else np.inf,
+            [r[2] for r in side],
+        )
+        for side in (upper, lower)
+        if side
+    ]
+    blocks.append(
+        RowBlock(
+            np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+            np.array([0.0 if x_fixed is None else x_fixed, 0.0]),
+            np.array([np.inf if x_fixed is None else x_fixed, np.inf]),
+            ["path_speed", "relaxation"],
+        )
     )
-    if res.status != 0 or res.fun is None:
+    result = solve(QPProblem(np.zeros((3, 3)), np.array([0.0, 0.0, 1.0]), blocks), backend=DIAGNOSIS_BACKEND)
+    if not result.solved:
         return 0.0, []
-    marginals = np.asarray(res.ineqlin.marginals)
-    active = sorted({owner[k] for k in np.flatnonzero(marginals < -1e-9) if rows[owner[k]][0]})
-    seen: dict[str, str] = {}
-    for k in active:
-        seen.setdefault(rows[k][1], rows[k][0])
-    return float(res.fun), [(label, cid) for cid, label in seen.items()]
+    return float(result.x[2]), [(labels[name], name) for name in result.active if name in labels]
 
 
 def _gravity_ranges(problem: TimingProblem, grid: FloatArray) -> str:
