@@ -825,6 +825,10 @@ _SUFFIXES: dict[str, str] = {".csv": "csv", ".json": "json", ".npz": "npz"}
 
 def _resolve_format(path: PathLike, format: str | None, table: dict[str, object]) -> str:
     """The format name from ``format`` or else from the suffix of ``path``."""
+    if not isinstance(path, str | os.PathLike) or not str(path):
+        raise InvalidInputError(
+            f"path must be a non-empty file path (str or os.PathLike), got {describe(path)}"
+        )
     valid = ", ".join(map(repr, table))
     if format is None:
         suffix = Path(path).suffix.lower()
