@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kinesynth.errors import InvalidInputError
+from kinesynth.validation import check_count, check_real
 
 __all__ = [
     "Klinokinesis",
@@ -55,26 +56,6 @@ MAX_BUDGET = 100_000_000
 # ----------------------------------------------------------------------------------------------------
 # Argument checks
 # ----------------------------------------------------------------------------------------------------
-def check_count(value: object, field: str, minimum: int = 1, maximum: int | None = None) -> int:
-    """``value`` as an int if it is an integer in [minimum, maximum], else an ``InvalidInputError``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InvalidInputError(f"{field} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum or (maximum is not None and value > maximum):
-        bound = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
-        raise InvalidInputError(f"{field} must be an integer {bound}, got {value!r}")
-    return int(value)
-
-
-def check_real(value: object, field: str, low: float, high: float = math.inf, *, open_low: bool) -> float:
-    """``value`` as a finite float in (low, high] (``open_low``) or [low, high], else an error."""
-    valid = f"a finite number {'>' if open_low else '>='} {low}" + (f" and <= {high}" if high < math.inf else "")
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise InvalidInputError(f"{field} must be {valid}, got {value!r}")
-    if (value <= low if open_low else value < low) or value > high:
-        raise InvalidInputError(f"{field} must be {valid}, got {value!r}")
-    return float(value)
-
-
 def check_states(n_states: object) -> int:
     """The number of discretised directions N: an integer >= 4 divisible by 4."""
     n = check_count(n_states, "N", minimum=4)
@@ -85,7 +66,7 @@ def check_states(n_states: object) -> int:
 
 def check_nu(nu: object) -> float:
     """The drift probability ν of the chain: 0 < ν <= 1/2 (a good state keeps 1 - 2ν)."""
-    return check_real(nu, "nu", 0.0, 0.5, open_low=True)
+    return check_real(nu, "nu", minimum=0.0, maximum=0.5, include_minimum=False)
 
 
 def generator(seed: SeedLike) -> np.random.Generator:
@@ -100,14 +81,19 @@ def generator(seed: SeedLike) -> np.random.Generator:
 # ----------------------------------------------------------------------------------------------------
 # The rule
 # ----------------------------------------------------------------------------------------------------
+def row_norms(d: FloatArray) -> FloatArray:
+    """Euclidean norm of each row of ``d``, as a column (B, 1)."""
+    return np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
+
+
 def random_directions(rng: np.random.Generator, count: int, dim: int) -> FloatArray:
     """``count`` directions uniform on the unit sphere in ``dim`` dimensions (normalised Gaussians)."""
     d = rng.standard_normal((count, dim))
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    while not np.all(norm > 0.0):  # probability zero; redraw rather than divide by 0
+    norm = row_norms(d)
+    while norm.min() <= 0.0:  # probability zero; redraw rather than divide by 0
         bad = norm[:, 0] <= 0.0
         d[bad] = rng.standard_normal((int(bad.sum()), dim))
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        norm = row_norms(d)
     return d / norm
 
 
@@ -127,8 +113,8 @@ class Klinokinesis:
         self, dim: int, eta: float, step: float = 1.0, seed: SeedLike = 0, batch: int | None = None
     ) -> None:
         self.dim = check_count(dim, "dim")
-        self.eta = check_real(eta, "eta", 0.0, open_low=False)
-        self.step = check_real(step, "step", 0.0, open_low=True)
+        self.eta = check_real(eta, "eta", minimum=0.0)
+        self.step = check_real(step, "step", minimum=0.0, include_minimum=False)
         self.batch = None if batch is None else check_count(batch, "batch")
         self.rng = generator(seed)
         self.direction = random_directions(self.rng, self.batch or 1, self.dim)
@@ -139,28 +125,46 @@ class Klinokinesis:
         command = self.step * self.direction
         return command[0] if self.batch is None else command
 
-    def tell(self, improved: bool | ArrayLike | None = None, *, delta_E: float | ArrayLike | None = None) -> None:
+    def tell(
+        self, improved: bool | ArrayLike | None = None, *, delta_E: float | ArrayLike | None = None
+    ) -> None:
         """Report whether the last command improved things (``improved``, or ``delta_E > 0``).
 
         Improved runs keep their direction perturbed by η; the others draw a new uniform direction.
         """
         flags = self.improvement(improved, delta_E)
-        rng, count = self.rng, self.direction.shape[0]
-        kept = self.direction + self.eta * rng.standard_normal((count, self.dim)) if self.eta else self.direction
-        fresh = random_directions(rng, count, self.dim)
-        norm = np.linalg.norm(kept, axis=1, keepdims=True)
-        keep = flags[:, None] & (norm > 0.0)
-        self.direction = np.where(keep, kept / np.where(norm > 0.0, norm, 1.0), fresh)
+        if self.eta:
+            direction = self.direction + self.eta * self.rng.standard_normal(self.direction.shape)
+            norm = row_norms(direction)
+            if norm.min() <= 0.0:  # probability zero: a kept direction cancelled by its noise is redrawn
+                flags = flags & (norm[:, 0] > 0.0)
+                norm[norm <= 0.0] = 1.0
+            direction /= norm
+        else:
+            direction = self.direction.copy()
+        redraw = ~flags
+        count = int(np.count_nonzero(redraw))
+        if count:
+            direction[redraw] = random_directions(self.rng, count, self.dim)
+        self.direction = direction
         self.steps += 1
 
-    def improvement(self, improved: bool | ArrayLike | None, delta_E: float | ArrayLike | None) -> NDArray[np.bool_]:
+    def improvement(
+        self, improved: bool | ArrayLike | None, delta_E: float | ArrayLike | None
+    ) -> NDArray[np.bool_]:
         """The improvement bits as a (B,) bool array, from exactly one of ``improved`` and ``delta_E``."""
+        if self.batch is None and delta_E is None and isinstance(improved, bool | np.bool_):
+            return np.array([bool(improved)])
         if (improved is None) == (delta_E is None):
             raise InvalidInputError("tell needs exactly one of improved (bool) and delta_E (number)")
         count = self.direction.shape[0]
         field = "improved" if delta_E is None else "delta_E"
         raw = np.asarray(improved if delta_E is None else delta_E)
-        if raw.dtype.kind not in "biuf" or raw.size != count or (self.batch is not None and raw.shape != (count,)):
+        if (
+            raw.dtype.kind not in "biuf"
+            or raw.size != count
+            or (self.batch is not None and raw.shape != (count,))
+        ):
             shape = "one bool or number" if self.batch is None else f"an array of shape ({count},)"
             raise InvalidInputError(f"{field} must be {shape}, got {raw!r}")
         raw = raw.reshape(count)
@@ -208,7 +212,13 @@ def klinokinesis_maximize(
 
 
 def run(
-    f: Callable[[FloatArray], float], x0: ArrayLike, eta: float, step: float, budget: int, seed: SeedLike, sign: float
+    f: Callable[[FloatArray], float],
+    x0: ArrayLike,
+    eta: float,
+    step: float,
+    budget: int,
+    seed: SeedLike,
+    sign: float,
 ) -> KlinokinesisResult:
     """The loop behind the two conveniences: minimise ``sign * f``."""
     if not callable(f):
@@ -305,10 +315,20 @@ def stationary_distribution(n_states: int, nu: float, method: str = "closed") ->
     * p_i = (-48 i² + 48 i (N + 1) - 12 N - 9 N²) / (N (8 + 6N + N² + 96ν))  if N/4 < i <= 3N/4,
     * p_i = 96 ν / (N (8 + 6N + N² + 96ν))                                    otherwise,
 
-    using 48 (i - N/4)(3N/4 + 1 - i) = -48 i² + 48 i (N + 1) - 12 N - 9 N². This is the slide's result:
-    its legible parts (the denominator, the first case and its split at i = N/4 and i = 3N/4 + 1, the
-    fragments "48", "i(N+1)", "-12N" and "N²" of the second) agree with it, and the chain is the one of
-    the slide's difference equations (good states drift by ν to each side, every state gets g).
+    using 48 (i - N/4)(3N/4 + 1 - i) = -48 i² + 48 i (N + 1) - 12 N - 9 N².
+
+    Against the slide ("η tradeoff", long-term behaviour; its text is partly garbled in the source): the
+    denominator N(8 + 6N + N² + 96ν) and the first case 24(N + 4)ν / (…) with its split at i = N/4 and
+    i = 3N/4 + 1 are legible and equal the above exactly. The second case reads "48 448i(N+1)-12N-ON²":
+    its fragments "48", "48i(N+1)", "-12N" and "N²" match -48 i² + 48 i (N + 1) - 12 N - 9 N² if the
+    leading minus is lost, the garbled "4" stands for "i² +" and "O" for 9; its range is garbled
+    ("Trl<is=f") where N/4 < i <= 3N/4 is expected. The third
+    numerator is illegible ("o"); 96ν is what the chain gives. The chain itself is the one of the slide's
+    difference equations (legible): a good state stays with 1 - 2ν and moves to each neighbour with ν,
+    the end states N/4 and 3N/4 + 1 get ν from their good neighbour, and every state gets g (the slide
+    does not define g legibly; here it is P(bad) / N, what uniform redrawing gives). The tests
+    check the closed form against the numeric eigenvector (to 1e-9) and the eigenvector against the
+    legible formulas written out independently.
     """
     n, nu = check_states(n_states), check_nu(nu)
     method = check_method(method)
@@ -364,10 +384,12 @@ def nu_for_eta(eta: float, n_states: int) -> float:
     Valid while ν <= 1/2, i.e. η <= 2π/N.
     """
     n = check_states(n_states)
-    eta = check_real(eta, "eta", 0.0, open_low=True)
+    eta = check_real(eta, "eta", minimum=0.0, include_minimum=False)
     nu = eta * eta * n * n / (8.0 * np.pi**2)
     if nu > 0.5:
-        raise InvalidInputError(f"eta={eta!r} needs ν = {nu:.3g} > 1/2 with N={n}; use eta <= 2π/N = {2 * np.pi / n:.4g}")
+        raise InvalidInputError(
+            f"eta={eta!r} needs ν = {nu:.3g} > 1/2 with N={n}; use eta <= 2π/N = {2 * np.pi / n:.4g}"
+        )
     return nu
 
 
@@ -387,7 +409,7 @@ def fredholm_stationary(eta: float, points: int = 2000) -> tuple[FloatArray, Flo
     The second form is discretised with the midpoint rule on ``points`` nodes over [-π, π) and solved as
     one linear system. Returns the nodes θ (points,) and the density p (points,) in 1/rad.
     """
-    eta = check_real(eta, "eta", 0.0, open_low=True)
+    eta = check_real(eta, "eta", minimum=0.0, include_minimum=False)
     m = check_count(points, "points", minimum=8, maximum=20_000)
     h = 2.0 * np.pi / m
     theta = -np.pi + (np.arange(m) + 0.5) * h

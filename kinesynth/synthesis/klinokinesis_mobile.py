@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kinesynth.errors import InvalidInputError
-from kinesynth.solvers.klinokinesis import Klinokinesis, check_count, check_real, generator
+from kinesynth.solvers.klinokinesis import Klinokinesis, generator
+from kinesynth.validation import check_count, check_real
 
 __all__ = [
     "FAULTS",
@@ -74,10 +75,16 @@ class PanoramicCamera:
     def __post_init__(self) -> None:
         check_count(self.width, "camera.width", minimum=4, maximum=100_000)
         check_count(self.height, "camera.height", minimum=1, maximum=100_000)
-        check_real(self.elevation_min, "camera.elevation_min", -math.pi / 2, open_low=True)
-        check_real(self.elevation_max, "camera.elevation_max", self.elevation_min, math.pi / 2, open_low=True)
-        check_real(self.mount_height, "camera.mount_height", 0.0, open_low=True)
-        check_real(self.obscured, "camera.obscured", 0.0, 1.0, open_low=False)
+        check_real(self.elevation_min, "camera.elevation_min", minimum=-math.pi / 2, include_minimum=False)
+        check_real(
+            self.elevation_max,
+            "camera.elevation_max",
+            minimum=self.elevation_min,
+            maximum=math.pi / 2,
+            include_minimum=False,
+        )
+        check_real(self.mount_height, "camera.mount_height", minimum=0.0, include_minimum=False)
+        check_real(self.obscured, "camera.obscured", minimum=0.0, maximum=1.0)
 
     @property
     def azimuths(self) -> FloatArray:
@@ -117,11 +124,17 @@ class MobileRobot:
 
     def __post_init__(self) -> None:
         for i in range(2):
-            check_real(self.wheel_radius[i], f"wheel_radius[{i}]", 0.0, open_low=True)
-            check_real(self.wheel_yaw[i], f"wheel_yaw[{i}]", -math.pi / 2, math.pi / 2, open_low=True)
-        check_real(self.half_axle, "half_axle", 0.0, open_low=True)
-        check_real(self.max_wheel_speed, "max_wheel_speed", 0.0, open_low=True)
-        check_real(self.radius, "radius", 0.0, open_low=True)
+            check_real(self.wheel_radius[i], f"wheel_radius[{i}]", minimum=0.0, include_minimum=False)
+            check_real(
+                self.wheel_yaw[i],
+                f"wheel_yaw[{i}]",
+                minimum=-math.pi / 2,
+                maximum=math.pi / 2,
+                include_minimum=False,
+            )
+        check_real(self.half_axle, "half_axle", minimum=0.0, include_minimum=False)
+        check_real(self.max_wheel_speed, "max_wheel_speed", minimum=0.0, include_minimum=False)
+        check_real(self.radius, "radius", minimum=0.0, include_minimum=False)
 
     def body_velocity_map(self) -> FloatArray:
         """The (3, 2) map from rolling speeds r_i ω_i to the least-squares body velocity (v_x, v_y, ω_z)."""
@@ -184,7 +197,9 @@ def red_intervals(
     return pose, column, low, high
 
 
-def red_pixel_counts(camera: PanoramicCamera, poses: FloatArray, target: FloatArray, radius: float) -> NDArray[np.int64]:
+def red_pixel_counts(
+    camera: PanoramicCamera, poses: FloatArray, target: FloatArray, radius: float
+) -> NDArray[np.int64]:
     """Number of red pixels in the panorama of each pose (x, y, heading), (B,)."""
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
     pose, _, low, high = red_intervals(camera, poses, np.asarray(target, dtype=float), radius)
@@ -196,7 +211,9 @@ def red_pixel_counts(camera: PanoramicCamera, poses: FloatArray, target: FloatAr
     return np.bincount(pose, weights=rows, minlength=poses.shape[0]).astype(np.int64)
 
 
-def render_panorama(camera: PanoramicCamera, pose: FloatArray, target: FloatArray, radius: float) -> NDArray[np.bool_]:
+def render_panorama(
+    camera: PanoramicCamera, pose: FloatArray, target: FloatArray, radius: float
+) -> NDArray[np.bool_]:
     """The panoramic image (height, width) of one pose: True where a pixel is red."""
     poses = np.atleast_2d(np.asarray(pose, dtype=float))
     _, column, low, high = red_intervals(camera, poses, np.asarray(target, dtype=float), radius)
@@ -237,7 +254,9 @@ def start_poses(trials: int, distance: tuple[float, float], rng: np.random.Gener
     return np.column_stack([d * np.cos(bearing), d * np.sin(bearing), heading])
 
 
-def move(robot: MobileRobot, body_map: FloatArray, poses: FloatArray, command: FloatArray, dt: float) -> FloatArray:
+def move(
+    robot: MobileRobot, body_map: FloatArray, poses: FloatArray, command: FloatArray, dt: float
+) -> FloatArray:
     """Poses after ``dt`` s of the wheel command (B, 2), integrated at the mid-step heading.
 
     ``body_map`` is ``robot.body_velocity_map()`` (computed once by the caller).
@@ -269,10 +288,18 @@ def reach_hemisphere(
     """
     trials = check_count(trials, "trials", maximum=100_000)
     steps = check_count(steps, "steps", maximum=1_000_000)
-    dt = check_real(dt, "dt", 0.0, open_low=True)
-    radius = check_real(hemisphere_radius, "hemisphere_radius", 0.0, robot.camera.mount_height, open_low=True)
-    low = check_real(start_distance[0], "start_distance[0]", robot.radius + radius, open_low=True)
-    high = check_real(start_distance[1], "start_distance[1]", low, open_low=False)
+    dt = check_real(dt, "dt", minimum=0.0, include_minimum=False)
+    radius = check_real(
+        hemisphere_radius,
+        "hemisphere_radius",
+        minimum=0.0,
+        maximum=robot.camera.mount_height,
+        include_minimum=False,
+    )
+    low = check_real(
+        start_distance[0], "start_distance[0]", minimum=robot.radius + radius, include_minimum=False
+    )
+    high = check_real(start_distance[1], "start_distance[1]", minimum=low)
     rng = generator(seed)
     rule = Klinokinesis(2, eta, step=robot.max_wheel_speed, seed=rng, batch=trials)
     target = np.zeros(2)
@@ -296,7 +323,12 @@ def reach_hemisphere(
 
 
 def summarise(
-    robot: MobileRobot, path: FloatArray, counts: NDArray[np.int64], done_at: NDArray[np.int64], dt: float, contact: float
+    robot: MobileRobot,
+    path: FloatArray,
+    counts: NDArray[np.int64],
+    done_at: NDArray[np.int64],
+    dt: float,
+    contact: float,
 ) -> MobileReachResult:
     """The result of the trials from their poses and the step each reached the target (-1: never)."""
     success = done_at >= 0
