@@ -34,6 +34,7 @@ from kinesynth.robots.model import Robot
 from kinesynth.solvers.posture import PostureResult, apply_edit
 from kinesynth.solvers.sparse_projection import SparseProjection, sparse_posture_edit
 from kinesynth.synthesis.keyframes import KeyframeMotion
+from kinesynth.synthesis.touch.classifier import TouchClassifier
 from kinesynth.synthesis.touch.data import check_touch, gravity_direction
 from kinesynth.synthesis.touch.interpreters import TouchInterpreter
 from kinesynth.synthesis.touch.primitives import MotionPrimitives, motion_primitives
@@ -129,7 +130,10 @@ class TouchEditor:
     ``interpreter``; see the module docstring. ``fixed_frames`` (``"feet"`` for the soles), ``balance``
     and ``margin`` are those of ``project_posture``; ``sparse`` (None, λ, or ``SparseSettings`` fields)
     turns the sparse keyframe projection on; ``insert`` is the default of ``touch``'s option;
-    ``base_poses`` gives the base pose of each keyframe (floating base; default ``robot.base_pose``)."""
+    ``base_poses`` gives the base pose of each keyframe (floating base; default ``robot.base_pose``);
+    with a ``classifier`` (``TouchClassifier``), the presses it does not attribute to the user (self- and
+    environment contact at the posture being played) are left out of each touch, so that a robot sitting
+    on the floor or touching its own arm does not edit its motion."""
 
     def __init__(
         self,
@@ -144,6 +148,7 @@ class TouchEditor:
         insert: bool = False,
         backend: str = "osqp",
         base_poses: Sequence[ArrayLike] | None = None,
+        classifier: TouchClassifier | None = None,
     ) -> None:
         if not isinstance(motion, KeyframeMotion):
             raise InvalidInputError(f"motion must be a KeyframeMotion, got {type(motion).__name__}")
@@ -162,6 +167,11 @@ class TouchEditor:
         self.margin = check_nonnegative(margin, "margin", unit="m")
         self.insert = check_bool(insert, "insert")
         self.backend = backend
+        if classifier is not None and (
+            not isinstance(classifier, TouchClassifier) or classifier.robot is not robot
+        ):
+            raise InvalidInputError(f"classifier must be None or a TouchClassifier of robot {robot.name!r}")
+        self.classifier = classifier
         self._states = [EditorState(motion, self._base_poses(motion, base_poses))]
         self._edits: list[TouchEdit] = []
         self._position = 0  # the current state is _states[_position]; _edits[:_position] are applied
@@ -216,6 +226,8 @@ class TouchEditor:
         index = int(np.argmin(np.abs(times - time)))
         inserted = bool(insert and times[index] != time)
         base = self.base_poses[index]
+        if self.classifier is not None:  # only the user's presses are instructions
+            touch = self.classifier.classify_checked(touch, motion.at(time), base).user_touch(touch)
         if inserted:
             posture = motion.at(time)
             index = int(np.searchsorted(times, time))
