@@ -167,27 +167,35 @@ def reach_contact(
     target: int,
     base_pose: FloatArray | None = None,
     geometry: ContactGeometry | None = None,
+    tolerance: float = 0.005,
 ) -> tuple[FloatArray, float]:
-    """A posture near ``q`` with sensor ``sensor``'s point on the surface of collision shape ``target``
-    (least squares on the joints of the sensor's limb, within the limits), and the exact distance left."""
+    """A posture near ``q`` with sensor ``sensor``'s point on the surface of collision shape ``target``, no
+    active pair overlapping by more than ``tolerance`` (least squares on the joints of the sensor's limb,
+    within the limits: the gap and each overlap beyond the tolerance are residuals), and the exact gap
+    left (m)."""
     geometry = geometry or ContactGeometry(robot)
     joints = arm_joints(robot, sensor)
     if not len(joints):
         raise InvalidInputError(f"sensor {sensor} sits on a link that no actuated joint moves")
 
-    def gap(x: FloatArray) -> FloatArray:
-        posture = q.copy()
-        posture[joints] = x
-        world = geometry.body.joints(posture, base_pose)
+    def posture(x: FloatArray) -> FloatArray:
+        out = q.copy()
+        out[joints] = x
+        return out
+
+    def gap(x: FloatArray) -> float:
+        world = geometry.body.joints(posture(x), base_pose)
         points, _ = geometry.body.skin(world)
-        return np.array([geometry.self_distance(sensor, points, geometry.body.shapes(world), [target])])
+        return geometry.self_distance(sensor, points, geometry.body.shapes(world), [target])
+
+    def residuals(x: FloatArray) -> FloatArray:
+        pairs = robot.collision_distances(posture(x), 0.0, base_pose).distance
+        return np.append(gap(x), np.maximum(-(pairs + tolerance), 0.0))
 
     lower, upper = robot.lower[joints], robot.upper[joints]
     start = np.clip(q[joints], lower + 1e-6, upper - 1e-6)
-    fit = least_squares(gap, start, bounds=(lower, upper), diff_step=1e-4, max_nfev=100)
-    out = q.copy()
-    out[joints] = fit.x
-    return out, float(gap(fit.x)[0])
+    fit = least_squares(residuals, start, bounds=(lower, upper), diff_step=1e-4, max_nfev=100)
+    return posture(fit.x), gap(fit.x)
 
 
 def lowest_point(robot: Robot, body: BodyKinematics, q: FloatArray, base_pose: FloatArray | None) -> float:
@@ -298,8 +306,8 @@ class StreamMaker:
             q, gap = reach_contact(
                 self.robot, q0, sensor, int(self.rng.choice(partners)), base, self.geometry
             )
-            through = self.robot.collision_distances(q, 0.0, base).min_distance < -2.0 * self.press_depth
-            if gap <= 0.5 * self.press_depth and not through:
+            through = self.robot.collision_distances(q, 0.0, base).min_distance < -self.press_depth
+            if gap <= self.press_depth and not through:
                 return q, base, self.floor_scene(q, base)
         q = self.moved(self.standing, self.upper)
         return q, base, self.floor_scene(q, base)
@@ -323,7 +331,7 @@ def mixed_stream(
     count: int,
     seed: int = 0,
     *,
-    press_depth: float = 0.005,
+    press_depth: float = 0.008,
     encoder_noise: float = 0.002,
     kinds: tuple[str, ...] = SCENES,
 ) -> list[SkinReading]:
