@@ -21,7 +21,15 @@ from kinesynth.solvers.timing import time_parameterize
 from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
 from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
 from kinesynth.synthesis.keyframes import KeyframeMotion
-from kinesynth.synthesis.touch import TouchDataset, TouchEditor, TouchInterpreter
+from kinesynth.synthesis.touch import (
+    Teacher,
+    TouchCauses,
+    TouchClassifier,
+    TouchDataset,
+    TouchEditor,
+    TouchInterpreter,
+    run_session,
+)
 from kinesynth.synthesis.verbs import FitReport, Verb
 from kinesynth.trajectory import Trajectory
 
@@ -42,6 +50,9 @@ __all__ = [
     "RobotLoadError",
     "SparseProjection",
     "TactileSkin",
+    "Teacher",
+    "TouchCauses",
+    "TouchClassifier",
     "TouchDataset",
     "TouchEditor",
     "TouchInterpreter",
@@ -58,6 +69,7 @@ __all__ = [
     "project_posture",
     "project_postures",
     "project_trajectory",
+    "run_session",
     "sparse_projection",
     "sparse_projection_path",
     "time_parameterize",

@@ -74,39 +74,45 @@ PER_CORRECTION_SECONDS = 45.0
 SYMBOLIC_STEP = 0.25
 #: The passive teacher's full press moves a typical arm joint by about this much (rad).
 PASSIVE_STEP = 0.25
-#: Keyframe displacements of the target motions (rad), per robot: joint → offset at each keyframe.
-TARGETS = {
+#: The target motions, nine keyframes one second apart, as displacements from standing (rad) of joint roles:
+#: a greeting (raise the right arm to the side, wave the forearm twice, bow and nod, lower the arm) and a
+#: dance (arms raised in turn, the torso and the head turning with them), repetitive as dances are.
+TARGET_ROLES = {
+    "greeting": {
+        "right_shoulder_roll": (0.0, -1.2, -1.4, -1.4, -1.4, -1.4, -1.2, -0.5, 0.0),
+        "right_elbow": (0.0, -0.6, -1.2, -0.5, -1.2, -0.5, -1.0, -0.5, 0.0),
+        "head_yaw": (0.0, 0.2, 0.3, 0.3, 0.3, 0.3, 0.2, 0.0, 0.0),
+        "torso_pitch": (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2, 0.1, 0.0),
+    },
+    "dance": {
+        "left_shoulder_roll": (0.0, 0.8, 0.2, 0.8, 0.2, 0.8, 0.2, 0.8, 0.0),
+        "right_shoulder_roll": (0.0, -0.2, -0.8, -0.2, -0.8, -0.2, -0.8, -0.2, 0.0),
+        "left_elbow": (0.0, -0.8, -0.3, -0.8, -0.3, -0.8, -0.3, -0.8, 0.0),
+        "right_elbow": (0.0, -0.3, -0.8, -0.3, -0.8, -0.3, -0.8, -0.3, 0.0),
+        "torso_yaw": (0.0, 0.25, -0.25, 0.25, -0.25, 0.25, -0.25, 0.25, 0.0),
+        "head_yaw": (0.0, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3, 0.0),
+    },
+}
+#: Each robot's joint for each role, and the sign that makes the role's positive direction the same
+#: motion (a talos elbow bends with negative angles, a g1 elbow with positive ones).
+ROLE_JOINTS = {
     "talos": {
-        "greeting": {
-            "arm_right_1_joint": (0.0, -0.8, -1.2, -1.2, 0.0),
-            "arm_right_2_joint": (0.0, -0.3, -0.4, -0.4, 0.0),
-            "arm_right_4_joint": (0.0, -1.0, -1.4, -0.8, 0.0),
-            "torso_2_joint": (0.0, 0.15, 0.2, 0.15, 0.0),
-            "head_2_joint": (0.0, 0.2, 0.25, 0.2, 0.0),
-        },
-        "dance": {
-            "arm_left_1_joint": (0.0, -0.6, 0.3, -0.6, 0.0),
-            "arm_right_1_joint": (0.0, 0.3, -0.6, 0.3, 0.0),
-            "arm_left_4_joint": (0.0, -0.8, -0.4, -0.8, 0.0),
-            "arm_right_4_joint": (0.0, -0.4, -0.8, -0.4, 0.0),
-            "torso_1_joint": (0.0, 0.25, -0.25, 0.25, 0.0),
-            "head_1_joint": (0.0, -0.3, 0.3, -0.3, 0.0),
-        },
+        "right_shoulder_roll": ("arm_right_2_joint", 1.0),
+        "left_shoulder_roll": ("arm_left_2_joint", 1.0),
+        "right_elbow": ("arm_right_4_joint", 1.0),
+        "left_elbow": ("arm_left_4_joint", 1.0),
+        "head_yaw": ("head_2_joint", 1.0),
+        "torso_pitch": ("torso_2_joint", 1.0),
+        "torso_yaw": ("torso_1_joint", 1.0),
     },
     "g1": {
-        "greeting": {
-            "right_shoulder_pitch_joint": (0.0, -0.8, -1.2, -1.2, 0.0),
-            "right_shoulder_roll_joint": (0.0, -0.3, -0.5, -0.5, 0.0),
-            "right_elbow_joint": (0.0, -0.4, -0.8, -0.4, 0.0),
-            "waist_pitch_joint": (0.0, 0.1, 0.15, 0.1, 0.0),
-        },
-        "dance": {
-            "left_shoulder_pitch_joint": (0.0, -0.6, 0.3, -0.6, 0.0),
-            "right_shoulder_pitch_joint": (0.0, 0.3, -0.6, 0.3, 0.0),
-            "left_elbow_joint": (0.0, 0.6, 0.3, 0.6, 0.0),
-            "right_elbow_joint": (0.0, 0.3, 0.6, 0.3, 0.0),
-            "waist_yaw_joint": (0.0, 0.25, -0.25, 0.25, 0.0),
-        },
+        "right_shoulder_roll": ("right_shoulder_roll_joint", 1.0),
+        "left_shoulder_roll": ("left_shoulder_roll_joint", 1.0),
+        "right_elbow": ("right_elbow_joint", -1.0),
+        "left_elbow": ("left_elbow_joint", -1.0),
+        "head_yaw": ("waist_yaw_joint", 0.5),
+        "torso_pitch": ("waist_pitch_joint", 1.0),
+        "torso_yaw": ("waist_yaw_joint", 1.0),
     },
 }
 
@@ -148,8 +154,9 @@ class SymbolicConvention(Convention):
 
     name = "symbolic"
 
-    def __init__(self, associations: FloatArray) -> None:
+    def __init__(self, associations: FloatArray, vocabulary: Sequence[int] = ()) -> None:
         self.associations = np.asarray(associations, dtype=float)
+        self.vocabulary = tuple(int(s) for s in vocabulary)
 
     @classmethod
     def random(
@@ -158,7 +165,8 @@ class SymbolicConvention(Convention):
         """Arbitrary associations over ``joints``: every (joint, sign) among them gets a sensor first (so
         that any change of those joints can be asked for), then the other sensors get one at random;
         a sensor's joint is on its own limb unless drawn inter-limb (probability ``inter_limb``), and one
-        association in four moves a second joint of that limb as well (a synergy)."""
+        association in four moves a second joint of that limb as well (a synergy). ``vocabulary`` lists the
+        sensors of the first kind: a teacher who keeps to them has one touch for each joint and direction."""
         limb = limbs(robot)
         joint_limb = limb[robot.joint_ids]
         sensor_limb = np.array([limb[link_joint(robot, s)] for s in range(len(robot.skin))])
@@ -176,7 +184,7 @@ class SymbolicConvention(Convention):
             same = [i for i in joints if joint_limb[i] == joint_limb[j] and i != j]
             if same and rng.random() < 0.25:
                 associations[s, int(rng.choice(same))] = float(rng.choice([-0.5, 0.5])) * SYMBOLIC_STEP
-        return cls(associations)
+        return cls(associations, order[: len(wanted)])
 
     def meaning(self, touches: FloatArray, postures: FloatArray, gravity: FloatArray) -> FloatArray:
         return touches @ self.associations
@@ -255,7 +263,9 @@ def limbs(robot: Robot) -> np.ndarray:
 class Teacher:
     """A simulated teacher: ``convention``, ``instructions`` (tuples of sensor indices) with their push
     ``profiles`` (share of each sensor, max 1), reading ``noise`` (relative), ``slip`` (probability of
-    pressing a neighbouring instruction instead), ``accept_cosine`` and ``max_step`` (rad per touch)."""
+    pressing a neighbouring instruction instead), ``accept_cosine``, ``max_step`` (rad per touch) and
+    ``habit``: an instruction the teacher has already used counts (1 + habit) times its improvement, so
+    that a new one is only tried when it helps that much more (people keep to the touches they know)."""
 
     name: str
     convention: Convention
@@ -264,22 +274,30 @@ class Teacher:
     noise: float = 0.05
     slip: float = 0.03
     accept_cosine: float = 0.8
-    max_step: float = 0.2
+    max_step: float = 0.1
+    habit: float = 1.0
     neighbours: tuple[tuple[int, ...], ...] = field(default=())
 
     @classmethod
     def create(
-        cls, robot: Robot, name: str, convention: Convention, rng: np.random.Generator, **options: float
+        cls,
+        robot: Robot,
+        name: str,
+        convention: Convention,
+        rng: np.random.Generator,
+        sensors: Sequence[int] | None = None,
+        **options: float,
     ) -> Teacher:
-        """A teacher whose instructions cover every sensor: each sensor with up to two of its nearest
-        sensors on the same link or nearby (one to three sensors pressed), profiles drawn in [0.6, 1]."""
+        """A teacher with an instruction for each of ``sensors`` (default every sensor): the sensor with up
+        to two of its nearest sensors within 12 cm (one to three sensors pressed), profiles drawn in
+        [0.6, 1]."""
         require_skin(robot)
         positions, _ = robot.skin_world(
             robot.posture("standing") if "standing" in robot.posture_names else robot.posture("neutral")
         )
         distance = np.linalg.norm(positions[:, None] - positions[None], axis=2)
         instructions, profiles, neighbours = [], [], []
-        for s in range(len(positions)):
+        for s in range(len(positions)) if sensors is None else sensors:
             near = np.argsort(distance[s])[1:4]
             extra = int(rng.integers(0, 3))
             group = tuple(sorted({s, *[int(k) for k in near[:extra] if distance[s, k] < 0.12]}))
@@ -300,10 +318,17 @@ class Teacher:
         return np.array([self.touch_of(robot, k, 1.0) for k in range(len(self.instructions))])
 
     def choose(
-        self, robot: Robot, desired: FloatArray, posture: FloatArray, gravity: FloatArray, watched: np.ndarray
+        self,
+        robot: Robot,
+        desired: FloatArray,
+        posture: FloatArray,
+        gravity: FloatArray,
+        watched: np.ndarray,
+        known: Sequence[int] = (),
     ) -> tuple[int, float, FloatArray]:
         """The instruction and strength whose meaning brings the watched joints closest to ``desired``
-        (a change of at most ``max_step`` rad on any joint), and that meaning."""
+        (a change of at most ``max_step`` rad on any joint; the ``known`` instructions favoured by the
+        habit), and that meaning."""
         units = self.unit_touches(robot)
         count = len(units)
         meanings = self.convention.meaning(units, np.tile(posture, (count, 1)), np.tile(gravity, (count, 1)))
@@ -315,14 +340,18 @@ class Teacher:
         strength = np.where(usable, along / np.where(norms > 0, norms, 1.0), 0.0)
         strength = np.clip(strength, 0.1, np.minimum(1.0, self.max_step / np.maximum(peak, 1e-12)))
         gain = np.where(usable, 2 * strength * along - strength**2 * norms, -np.inf)
+        gain[list(known)] *= 1.0 + self.habit
         k = int(np.argmax(gain))
         return k, float(strength[k]), strength[k] * meanings[k]
 
     def press(self, robot: Robot, k: int, strength: float, rng: np.random.Generator) -> FloatArray:
-        """The reading of pressing instruction ``k`` (or, with probability ``slip``, a neighbouring one)."""
+        """The reading of pressing instruction ``k``: its sensors at ``strength`` times their shares, each
+        with relative noise; with probability ``slip`` the hand lands on a neighbouring sensor instead."""
         if rng.random() < self.slip and self.neighbours:
-            k = int(rng.choice(self.neighbours[self.instructions[k][0]]))
-        touch = self.touch_of(robot, k, strength)
+            touch = np.zeros(len(robot.skin))
+            touch[int(rng.choice(self.neighbours[k]))] = strength
+        else:
+            touch = self.touch_of(robot, k, strength)
         pressed = touch > 0
         touch[pressed] *= 1.0 + rng.normal(0.0, self.noise, int(pressed.sum()))
         return np.clip(touch, 0.0, 1.0)
@@ -352,22 +381,25 @@ def watched_joints(robot: Robot) -> np.ndarray:
 
 
 def target_motion(robot: Robot, kind: str = "greeting") -> tuple[KeyframeMotion, KeyframeMotion]:
-    """(start, target): five keyframes one second apart, all standing at the start; the target a greeting
-    or a dance (``TARGETS``), each keyframe projected onto the feasible set with both feet held and
-    balance (so that every target keyframe can be reached)."""
-    if robot.name not in TARGETS or kind not in TARGETS[robot.name]:
-        known = ", ".join(f"{r}: {'/'.join(t)}" for r, t in TARGETS.items())
-        raise InvalidInputError(f"no target motion {kind!r} for robot {robot.name!r}; known: {known}")
-    offsets = TARGETS[robot.name][kind]
+    """(start, target): nine keyframes one second apart, all standing at the start; the target a greeting
+    or a dance (``TARGET_ROLES`` on the joints of ``ROLE_JOINTS``), each keyframe projected onto the
+    feasible set with both feet held and balance (so that every target keyframe can be reached)."""
+    if robot.name not in ROLE_JOINTS or kind not in TARGET_ROLES:
+        raise InvalidInputError(
+            f"no target motion {kind!r} for robot {robot.name!r}; motions {', '.join(TARGET_ROLES)} exist "
+            f"for robots {', '.join(ROLE_JOINTS)}"
+        )
+    roles = TARGET_ROLES[kind]
     standing = robot.posture("standing")
-    count = len(next(iter(offsets.values())))
-    times = np.arange(count, dtype=float)
+    count = len(next(iter(roles.values())))
     targets = np.tile(standing, (count, 1))
-    for joint, values in offsets.items():
-        targets[:, robot.joint_index(joint)] += values
+    for role, values in roles.items():
+        joint, sign = ROLE_JOINTS[robot.name][role]
+        targets[:, robot.joint_index(joint)] += sign * np.asarray(values)
     feasible = [
         project_posture(robot, q, fixed_frames="feet", balance=True, start=standing).q for q in targets
     ]
+    times = np.arange(count, dtype=float)
     start = KeyframeMotion(times, np.tile(standing, (count, 1)), robot.joint_names, "minimum_jerk")
     return start, KeyframeMotion(times, np.array(feasible), robot.joint_names, "minimum_jerk")
 
@@ -435,16 +467,20 @@ def run_session(
     while len(log.corrected) < max_touches:
         postures = editor.motion.postures
         gaps = np.abs(target.postures[:, watched] - postures[:, watched]).max(axis=1)
+        log.totals.append(float(np.abs(target.postures[:, watched] - postures[:, watched]).sum()))
         if gaps.max() <= tolerance or log.stalled():
             break
-        k = int(np.argmax(gaps))
+        k = int(np.flatnonzero(gaps > tolerance)[0])  # frame by frame, in time order
         base = editor.base_poses[k]
         gravity = gravity_direction(robot, base) if robot.has_floating_base else WORLD_GRAVITY.copy()
         desired = target.postures[k] - postures[k]
-        instruction, strength, meant = teacher.choose(robot, desired, postures[k], gravity, watched)
+        desired[np.abs(desired) <= tolerance] = 0.0  # what the teacher sees to be wrong
+        instruction, strength, meant = teacher.choose(
+            robot, desired, postures[k], gravity, watched, sorted(log.used)
+        )
         reading = teacher.press(robot, instruction, strength, rng)
         proposal = editor.touch(float(start.times[k]), reading)
-        if teacher.satisfied(proposal.delta[watched], meant[watched]):
+        if teacher.satisfied(proposal.prediction[watched], meant[watched]):
             edit = editor.accept()
             log.add(False, instruction, gaps.max(), reading, postures[k], gravity, meant, edit)
         else:
@@ -460,6 +496,8 @@ class SessionLog:
 
     corrected: list[bool] = field(default_factory=list)
     taught: set[int] = field(default_factory=set)
+    used: set[int] = field(default_factory=set)
+    totals: list[float] = field(default_factory=list)
     errors: list[float] = field(default_factory=list)
     readings: list[FloatArray] = field(default_factory=list)
     postures: list[FloatArray] = field(default_factory=list)
@@ -479,6 +517,7 @@ class SessionLog:
         edit: object,
     ) -> None:
         self.corrected.append(corrected)
+        self.used.add(instruction)
         if corrected:
             self.taught.add(instruction)
         self.errors.append(error)
@@ -489,8 +528,10 @@ class SessionLog:
         self.produced.append((edit.result.q.copy(), edit.result.base_pose))
 
     def stalled(self, window: int = 40) -> bool:
-        """No progress over the last ``window`` touches (the largest error has not fallen by 1 %)."""
-        return len(self.errors) > window and min(self.errors[-window:]) > 0.99 * self.errors[-window - 1]
+        """No progress over the last ``window`` touches (the summed error of the watched joints over the
+        keyframes has not fallen by 1 %)."""
+        t = self.totals
+        return len(t) > window and min(t[-window:]) > 0.99 * t[-window - 1]
 
     def result(self, name: str, reached: bool, motion: KeyframeMotion, robot: Robot) -> SessionResult:
         touches, corrections = len(self.corrected), int(sum(self.corrected))
