@@ -36,6 +36,7 @@ from kinesynth.errors import InvalidInputError
 from kinesynth.robots.collision import bounding_radius, shape_points
 from kinesynth.robots.model import Robot
 from kinesynth.synthesis.touch.body import BodyKinematics
+from kinesynth.synthesis.touch.teachers import watched_joints
 from kinesynth.validation import FloatArray, check_count
 
 __all__ = [
@@ -230,19 +231,7 @@ class StreamMaker:
         self.standing = robot.posture("standing")
         skin = robot.skin
         self.arm_sensors = [s for s in range(len(skin)) if len(arm_joints(robot, s)) >= 4]
-        legs = {i for f in robot.feet for i in self.chain_of(f)}
-        self.upper = np.array([i for i in range(robot.nq) if i not in legs], dtype=int)
-
-    def chain_of(self, frame: str) -> list[int]:
-        model, robot = self.robot.model, self.robot
-        joint = model.frames[robot.frame_id(frame)].parentJoint
-        actuated = {int(j): i for i, j in enumerate(robot.joint_ids)}
-        out = []
-        while joint > 0:
-            if joint in actuated:
-                out.append(actuated[joint])
-            joint = model.parents[joint]
-        return out
+        self.upper = watched_joints(robot)
 
     def moved(self, q: FloatArray, joints: np.ndarray) -> FloatArray:
         robot, out = self.robot, q.copy()

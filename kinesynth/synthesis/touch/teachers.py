@@ -527,7 +527,7 @@ class SessionLog:
         self.responses.append(meant)
         self.produced.append((edit.result.q.copy(), edit.result.base_pose))
 
-    def stalled(self, window: int = 40) -> bool:
+    def stalled(self, window: int = 100) -> bool:
         """No progress over the last ``window`` touches (the summed error of the watched joints over the
         keyframes has not fallen by 1 %)."""
         t = self.totals
@@ -575,11 +575,14 @@ def teacher_distance(
     postures: FloatArray,
     gravity: FloatArray,
     floor: float = 1e-2,
+    rescaled: bool = False,
 ) -> tuple[float, float]:
     """(dist, mean cosine): dist(u1, u2) = −log(mean cosine similarity of the two conventions' responses
     to the same touches) (slide "User dependency"), over the touches both respond to. The formula has no
     value when the mean similarity is ≤ 0 (opposite conventions); the mean is floored at ``floor``, so a
-    distance of −log(floor) is a lower bound of an infinite one."""
+    distance of −log(floor) is a lower bound of an infinite one. With ``rescaled`` the similarity is first
+    mapped to [0, 1] as (1 + mean cosine) / 2, so that unrelated conventions (cosine 0) are log 2 apart and
+    only exactly opposite ones are infinitely far (floored the same way)."""
     a = first.meaning(touches, postures, gravity)
     b = second.meaning(touches, postures, gravity)
     na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
@@ -587,4 +590,5 @@ def teacher_distance(
     if not both.any():
         raise InvalidInputError("no touch has a response under both conventions: the distance is undefined")
     cosine = float(np.mean(np.einsum("ij,ij->i", a[both], b[both]) / (na[both] * nb[both])))
-    return float(-np.log(max(cosine, floor))), cosine
+    similarity = 0.5 * (1.0 + cosine) if rescaled else cosine
+    return float(-np.log(max(similarity, floor))), cosine
