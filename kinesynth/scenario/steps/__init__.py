@@ -47,6 +47,7 @@ from kinesynth.scenario.steps import (
     plot,
     project,
     time,
+    touch_edit,
 )
 
 __all__ = ["STEPS", "STEP_KINDS"]
@@ -57,6 +58,7 @@ _MODULES = (
     generate,
     keyframes,
     edit_posture,
+    touch_edit,
     project,
     time,
     export,
