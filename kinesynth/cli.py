@@ -5,8 +5,8 @@ Each subcommand is one ``add_<name>_command(subparsers)`` function that builds i
 append it to ``COMMANDS``. Every ``KinesynthError`` raised by a handler is printed as one line
 ``kinesynth: error: <message>`` on stderr and gives exit code 2; argparse usage errors give 2 as well.
 
-``run`` and ``check`` are the front ends of :mod:`kinesynth.scenario` (their handlers import it
-lazily); a malformed scenario prints one ``kinesynth: error: file:line: ...`` line per problem.
+``run`` and ``check`` are the front ends of :mod:`kinesynth.scenario`. Handlers import what they need
+(robot models, solvers, plots) when they run, so that ``kinesynth --help`` imports none of it; a malformed scenario prints one ``kinesynth: error: file:line: ...`` line per problem.
 
 The table builders (``robots_table``, ``robot_summary_table``, ``joints_table``, ``pair_filter_table``)
 are public so that scripts can print the same tables as ``kinesynth robots``.
@@ -15,27 +15,32 @@ are public so that scripts can print the same tables as ``kinesynth robots``.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
+from typing import TYPE_CHECKING
 
 import kinesynth
 from kinesynth.errors import KinesynthError
-from kinesynth.robots import Robot, list_robots, load_robot
+from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL
+
+if TYPE_CHECKING:  # rich and the robot models (Pinocchio) are imported where a handler needs them
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    from kinesynth.robots import Robot
 
 PROG = "kinesynth"
+
 ERROR_EXIT = 2
 #: Console width when the output is not a terminal (a file, a pipe, a test): wide enough that tables
 #: keep one line per row.
 PIPE_WIDTH = 200
 
-Handler = Callable[[argparse.Namespace, Console], int]
+Handler = Callable[[argparse.Namespace, "Console"], int]
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -43,6 +48,8 @@ Handler = Callable[[argparse.Namespace, Console], int]
 # ----------------------------------------------------------------------------------------------------
 def make_console() -> Console:
     """A rich console on stdout; off a terminal (and without ``COLUMNS``) PIPE_WIDTH columns wide."""
+    from rich.console import Console
+
     console = Console()
     if not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = PIPE_WIDTH
@@ -51,11 +58,16 @@ def make_console() -> Console:
 
 def _text(value: object) -> Text:
     """A table cell shown literally (no rich markup in robot names or file paths)."""
+    from rich.text import Text
+
     return Text(str(value))
 
 
 def _number(value: float, digits: int = 3) -> Text:
-    return Text("inf" if np.isposinf(value) else "-inf" if np.isneginf(value) else f"{value:.{digits}f}")
+    from rich.text import Text
+
+    text = f"{value:.{digits}f}" if not math.isinf(value) else "inf" if value > 0 else "-inf"
+    return Text(text)
 
 
 def joint_type(robot: Robot, index: int) -> str:
@@ -66,6 +78,10 @@ def joint_type(robot: Robot, index: int) -> str:
 
 def robots_table(names: Sequence[str] | None = None) -> Table:
     """One row per robot: name, kind, DOF, active collision pairs, skin sensors, source."""
+    from rich.table import Table
+
+    from kinesynth.robots import list_robots, load_robot
+
     table = Table(title="kinesynth built-in robots")
     table.add_column("name", no_wrap=True, style="bold")
     table.add_column("kind")
@@ -88,6 +104,8 @@ def robots_table(names: Sequence[str] | None = None) -> Table:
 
 def robot_summary_table(robot: Robot) -> Table:
     """Key facts of one robot: source files, DOF, floating base, named postures, pairs, skin."""
+    from rich.table import Table
+
     info = robot.info
     table = Table(title=f"robot {robot.name}", show_header=False)
     table.add_column("property", style="bold", no_wrap=True)
@@ -115,6 +133,8 @@ def robot_summary_table(robot: Robot) -> Table:
 
 def joints_table(robot: Robot) -> Table:
     """One row per actuated joint: position limits, velocity, acceleration and effort limits."""
+    from rich.table import Table
+
     table = Table(
         title=f"{robot.name} joints",
         caption="revolute: rad, rad/s, rad/s², N·m; prismatic: m, m/s, m/s², N",
@@ -138,6 +158,9 @@ def joints_table(robot: Robot) -> Table:
 
 def pair_filter_table(robot: Robot) -> Table:
     """How the collision pairs were filtered: all pairs, each rule's removals, the active pairs."""
+    from rich.table import Table
+    from rich.text import Text
+
     report = robot.info.pair_filter
     table = Table(title=f"{robot.name} collision-pair filter")
     table.add_column("step")
@@ -181,7 +204,7 @@ def add_robots_command(subparsers: argparse._SubParsersAction) -> None:
         description="Joints, limits, named postures, floating base and collision-pair filter of one robot.",
     )
     show.add_argument(
-        "name", metavar="NAME", help=f"a built-in robot ({', '.join(list_robots())}) or a .urdf path"
+        "name", metavar="NAME", help="a built-in robot (kinesynth robots lists them) or a .urdf path"
     )
     show.set_defaults(handler=run_robots_show)
 
@@ -192,6 +215,8 @@ def run_robots_list(args: argparse.Namespace, console: Console) -> int:
 
 
 def run_robots_show(args: argparse.Namespace, console: Console) -> int:
+    from kinesynth.robots import load_robot
+
     print_robot(console, load_robot(args.name))
     return 0
 
@@ -208,6 +233,8 @@ def _jobs(value: str) -> int:
 
 def error_console() -> Console:
     """A rich console on stderr (progress bars, warnings, errors), PIPE_WIDTH wide off a terminal."""
+    from rich.console import Console
+
     console = Console(stderr=True)
     if not console.is_terminal and "COLUMNS" not in os.environ:
         console.width = PIPE_WIDTH
@@ -251,17 +278,48 @@ def add_run_command(subparsers: argparse._SubParsersAction) -> None:
         type=Path,
         help="results folder (default results/NAME); for a folder of scenarios, the parent of one folder each",
     )
-    run.add_argument(
-        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
-    )
+    add_executor_options(run)
     run.add_argument("--quiet", "-q", action="store_true", help="do not print the steps' warnings")
     run.set_defaults(handler=scenario_errors(run_scenarios))
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--jobs``, ``--executor local|ray`` and ``--address`` (a Ray cluster)."""
+    parser.add_argument(
+        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
+    )
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help=(
+            "where the runs go: 'local' (this process, or --jobs processes; the default) or 'ray' (one Ray "
+            f"task per scenario and sweep point; needs {RAY_INSTALL})"
+        ),
+    )
+    parser.add_argument(
+        "--address",
+        metavar="ADDRESS",
+        help=(
+            "with --executor ray: the Ray cluster, 'auto' (the one 'ray start --head' started here) or "
+            "'ray://HOST:PORT'; default: a local Ray instance with this machine's cores (or --jobs CPUs)"
+        ),
+    )
 
 
 def run_scenarios(args: argparse.Namespace, console: Console) -> int:
     from kinesynth.scenario.batch import run_command
 
-    return run_command(args.scenario, args.out, args.jobs, console, error_console(), quiet=args.quiet)
+    return run_command(
+        args.scenario,
+        args.out,
+        args.jobs,
+        console,
+        error_console(),
+        quiet=args.quiet,
+        executor=args.executor,
+        address=args.address,
+    )
 
 
 def add_check_command(subparsers: argparse._SubParsersAction) -> None:
@@ -279,16 +337,22 @@ def add_check_command(subparsers: argparse._SubParsersAction) -> None:
         "scenario", metavar="SCENARIO|DIR", type=Path, help="a scenario .yaml file or a folder of them"
     )
     check.add_argument("--update", action="store_true", help="rewrite the golden trajectories from this run")
-    check.add_argument(
-        "--jobs", "-j", metavar="N", type=_jobs, default=1, help="processes to run scenarios in (default 1)"
-    )
+    add_executor_options(check)
     check.set_defaults(handler=scenario_errors(check_scenarios))
 
 
 def check_scenarios(args: argparse.Namespace, console: Console) -> int:
     from kinesynth.scenario.batch import check_command
 
-    return check_command(args.scenario, args.update, args.jobs, console, error_console())
+    return check_command(
+        args.scenario,
+        args.update,
+        args.jobs,
+        console,
+        error_console(),
+        executor=args.executor,
+        address=args.address,
+    )
 
 
 #: Subcommand builders, in the order ``kinesynth --help`` lists them.

@@ -17,7 +17,9 @@ Fitting modes
     ``D[i, j] = φ(‖z_i - z_j‖)`` (eq. 11-12).
     ``mode="augmented"``, the RBF and the degree-1 polynomial solved together,
     ``[[D, A], [Aᵀ, 0]] [r; x] = [Y; 0]`` (SciPy's ``RBFInterpolator`` with ``degree=1``). It is the
-    well-posed form for conditionally positive definite kernels (thin plate) and needs E ≥ d + 1.
+    well-posed form for conditionally positive definite kernels (thin plate). When the inputs do not
+    determine a degree-1 polynomial (fewer than d + 1 affinely independent samples, e.g. collinear
+    inputs) the system's minimum-norm solution is taken, as eq. (6) does for the thesis mode.
     ``smoothing`` > 0 is added to the diagonal of D in both modes: 0 interpolates the samples exactly.
     All k outputs are one right-hand side, so each step is one solve, never a loop over outputs.
 
@@ -42,7 +44,6 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import RBFInterpolator
 from scipy.spatial.distance import cdist
 from sklearn.base import BaseEstimator, RegressorMixin
 
@@ -69,7 +70,6 @@ MODES = ("thesis", "augmented")
 SCALES = ("range", "none")
 #: condition number above which a kernel system is solved by the pseudo-inverse (with a warning)
 MAX_CONDITION = 1e12
-_SCIPY_KERNELS = {"gaussian": "gaussian", "thin_plate": "thin_plate_spline"}
 
 
 class NotFittedError(KinesynthError):
@@ -201,11 +201,6 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
             raise InvalidInputError(
                 f"Y must have shape ({count}, k) or ({count},), one row per row of X; got shape {outputs.shape}"
             )
-        if mode == "augmented" and count < dims + 1:
-            raise InvalidInputError(
-                f"mode='augmented' needs at least {dims + 1} samples for a degree-1 polynomial in {dims} "
-                f"inputs, got {count}; use mode='thesis' or add samples"
-            )
         center = inputs.mean(axis=0)
         spread = self._spread(inputs)
         points = (inputs - center) / spread
@@ -276,56 +271,16 @@ class RadialBasisRegressor(RegressorMixin, BaseEstimator):
         cls, kernel: str, points: FloatArray, widths: FloatArray, outputs: FloatArray, smoothing: float
     ) -> FloatArray:
         count, dims = points.shape
-        if kernel in _SCIPY_KERNELS:
-            # RBFInterpolator is linear in its data: fitted on the identity (the cardinal functions, E
-            # right-hand sides) its coefficients times the data are those of a fit on the data, without a
-            # LAPACK solve over thousands of right-hand sides.
-            epsilon = 1.0 / widths[0] if kernel == "gaussian" else 1.0
-            cardinal = RBFInterpolator(
-                points,
-                np.eye(count),
-                kernel=_SCIPY_KERNELS[kernel],
-                epsilon=epsilon,
-                degree=1,
-                smoothing=smoothing,
-            )
-            weights = cls._from_scipy(cardinal, count, dims)
-            if weights is not None:
-                probe = np.vstack([points, points.mean(axis=0) + 0.37 * np.ptp(points, axis=0) + 0.1])
-                ours = features(kernel, probe, points, widths) @ weights
-                if np.allclose(ours, cardinal(probe), rtol=0.0, atol=1e-9):
-                    return weights @ outputs
-        # the B-spline kernel (not in SciPy), or SciPy's internals changed: the same augmented system
-        gram = kernel_values(kernel, cdist(points, points), widths) + smoothing * np.eye(count)
         poly = np.hstack([np.ones((count, 1)), points])
+        determined = np.linalg.matrix_rank(poly) == dims + 1
+        # the augmented system of eq. (3) for every output at once; its minimum-norm solution when the
+        # inputs do not determine the polynomial (fewer than d + 1 affinely independent samples), as
+        # eq. (6) takes for the thesis mode's linear part
+        gram = kernel_values(kernel, cdist(points, points), widths) + smoothing * np.eye(count)
         system = np.block([[gram, poly], [poly.T, np.zeros((dims + 1, dims + 1))]])
         rhs = np.vstack([outputs, np.zeros((dims + 1, outputs.shape[1]))])
-        solution = solve_small(system, rhs, "augmented RBF")
+        solution = solve_small(system, rhs, "augmented RBF") if determined else np.linalg.pinv(system) @ rhs
         return np.vstack([solution[count:], solution[:count]])
-
-    @staticmethod
-    def _from_scipy(interpolator: RBFInterpolator, count: int, dims: int) -> FloatArray | None:
-        """Our [linear; radial] coefficients from a fitted ``RBFInterpolator`` (degree 1), or None when
-        SciPy's attributes are not the expected ones (the caller then solves the system itself)."""
-        try:
-            coeffs = np.asarray(interpolator._coeffs, dtype=float)
-            shift = np.asarray(interpolator._shift, dtype=float)
-            scale = np.asarray(interpolator._scale, dtype=float)
-            powers = np.asarray(interpolator.powers)
-        except AttributeError:
-            return None
-        if coeffs.shape[0] != count + dims + 1 or powers.shape != (dims + 1, dims):
-            return None
-        radial, poly = coeffs[:count], coeffs[count:]
-        linear = np.zeros((dims + 1, coeffs.shape[1]))
-        for row, power in zip(poly, powers, strict=True):
-            if power.sum() == 0:
-                linear[0] += row
-            else:  # (z_k - shift_k) / scale_k
-                k = int(np.flatnonzero(power)[0])
-                linear[1 + k] += row / scale[k]
-                linear[0] -= row * shift[k] / scale[k]
-        return np.vstack([linear, radial])
 
     # -------------------------------------------------------------------------------- restore
     @classmethod

@@ -37,6 +37,7 @@ from typing import Any
 from kinesynth.scenario.step import StepType
 from kinesynth.scenario.steps import (
     animate,
+    cpg,
     demonstrations,
     edit_posture,
     export,
@@ -48,6 +49,7 @@ from kinesynth.scenario.steps import (
     project,
     time,
     touch_edit,
+    tune_cpg,
 )
 
 __all__ = ["STEPS", "STEP_KINDS"]
@@ -65,6 +67,8 @@ _MODULES = (
     plot,
     animate,
     klinokinesis,
+    cpg,
+    tune_cpg,
 )
 
 #: every step type by its kind, in the order the documentation lists them

@@ -21,7 +21,7 @@ from kinesynth.trajectory import Trajectory, check_rate
 
 FloatArray = NDArray[np.float64]
 
-MODES = ("time_optimal", "keep_timing")
+MODES = ("time_optimal", "keep_timing", "jerk_limited")
 
 
 _PACKAGE = __name__.rpartition(".")[0]
@@ -33,6 +33,37 @@ def warn(message: str) -> None:
     while frame is not None and str(frame.f_globals.get("__name__", "")).startswith(_PACKAGE + "."):
         frame, level = frame.f_back, level + 1
     warnings.warn(message, KinesynthWarning, stacklevel=level)
+
+
+#: Waypoints closer than this × the path length (joint-space chord) to the last kept one are merged.
+MERGE_TOLERANCE = 1e-7
+
+
+def merge_close_waypoints(waypoints: FloatArray) -> NDArray[np.bool_]:
+    """Which waypoints the path keeps: the first, the last, and each one whose chord length along the
+    waypoints since the last kept one exceeds MERGE_TOLERANCE × L (L the whole chord length; at least
+    1e-12 × the largest position).
+
+    A densely sampled motion that slows to a stop or reverses has samples nanometres apart; PCHIP through
+    them has p'' of order 1 / spacing on pieces TOPP-RA cannot resolve. Merging them moves the path by at
+    most the tolerance (1e-7 L: 2.5e-7 rad on a 2.5 rad path).
+    """
+    steps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    floor = 1e-12 * max(1.0, float(np.max(np.abs(waypoints))))
+    tolerance = max(MERGE_TOLERANCE * float(steps.sum()), floor)
+    keep = np.concatenate([[True], steps > tolerance])
+    if keep.all():
+        return keep
+    since = 0.0
+    for k, step in enumerate(steps.tolist(), start=1):  # chord length since the last kept waypoint
+        since = step if keep[k - 1] else since + step
+        keep[k] = since > tolerance
+    if not keep[-1] and steps.sum() > floor:
+        kept = np.flatnonzero(keep)
+        if kept.size > 1:
+            keep[kept[-1]] = False  # the end replaces the last kept waypoint near it
+        keep[-1] = True
+    return keep
 
 
 class Dynamics:
@@ -186,6 +217,11 @@ def build_problem(
         raise InvalidInputError(f"torque must be True or False, got {torque!r}")
     dynamics = effort = None
     effort_scale = _scale(effort_scale, "effort_scale")
+    if torque and mode == "jerk_limited":
+        raise InvalidInputError(
+            "mode='jerk_limited' limits velocity, acceleration and jerk; torque=True is not supported with it "
+            "(use mode='time_optimal' with torque=True and max_jerk= for the smoothing pass)"
+        )
     if torque:
         if robot.has_floating_base:
             raise InvalidInputError(
@@ -205,15 +241,14 @@ def build_problem(
             f"[{float(robot.lower[columns[j]])!r}, {float(robot.upper[columns[j]])!r}]); time_parameterize keeps positions "
             "as given (use project_trajectory first)"
         )
-    scale = max(1.0, float(np.max(np.abs(waypoints))))
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12 * scale])
+    keep = merge_close_waypoints(waypoints)
     source = np.flatnonzero(keep)
     if source.size < 2:
         raise InvalidInputError(
             f"the motion has no extent: all {waypoints.shape[0]} waypoints are the same posture; "
             "time_parameterize needs at least two distinct waypoints"
         )
-    path = JointPath(waypoints[keep])
+    path = JointPath(waypoints[keep], smooth=mode == "jerk_limited")
     demo = None
     if mode == "keep_timing":
         if times is None:
