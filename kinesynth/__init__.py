@@ -37,7 +37,15 @@ if TYPE_CHECKING:
     from kinesynth.solvers.trajectory_projection import TrajectoryResult, project_motion, project_trajectory
     from kinesynth.synthesis.cpg import CPGStates, HopfNetwork
     from kinesynth.synthesis.keyframes import KeyframeMotion
-    from kinesynth.synthesis.touch import TouchDataset, TouchEditor, TouchInterpreter
+    from kinesynth.synthesis.touch import (
+        Teacher,
+        TouchCauses,
+        TouchClassifier,
+        TouchDataset,
+        TouchEditor,
+        TouchInterpreter,
+        run_session,
+    )
     from kinesynth.synthesis.verbs import FitReport, Verb
     from kinesynth.trajectory import Trajectory
 
@@ -87,9 +95,13 @@ _MODULES: dict[str, tuple[str, ...]] = {
     ),
     "kinesynth.synthesis.keyframes": ("KeyframeMotion",),
     "kinesynth.synthesis.touch": (
+        "Teacher",
+        "TouchCauses",
+        "TouchClassifier",
         "TouchDataset",
         "TouchEditor",
         "TouchInterpreter",
+        "run_session",
     ),
     "kinesynth.synthesis.verbs": (
         "FitReport",
@@ -116,6 +128,9 @@ __all__ = [
     "RobotLoadError",
     "SparseProjection",
     "TactileSkin",
+    "Teacher",
+    "TouchCauses",
+    "TouchClassifier",
     "TouchDataset",
     "TouchEditor",
     "TouchInterpreter",
@@ -132,6 +147,7 @@ __all__ = [
     "project_posture",
     "project_postures",
     "project_trajectory",
+    "run_session",
     "sparse_projection",
     "sparse_projection_path",
     "time_parameterize",
