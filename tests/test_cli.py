@@ -160,3 +160,24 @@ def test_the_lazy_package_exports_every_public_name() -> None:
     assert ks.load_robot.__module__ == "kinesynth.robots.registry"
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         ks.no_such_name  # noqa: B018
+
+
+def test_the_package_lists_each_public_name_in_its_three_places() -> None:
+    """__all__, the lazy table _MODULES and the TYPE_CHECKING imports of kinesynth/__init__.py agree."""
+    import ast
+
+    tree = ast.parse(Path(ks.__file__).read_text(encoding="utf-8"))
+    listed: set[str] = set()
+    table: dict[str, set[str]] = {}
+    typed: dict[str, set[str]] = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "__all__" for t in node.targets):
+            listed = {element.value for element in node.value.elts}
+        if isinstance(node, ast.AnnAssign) and getattr(node.target, "id", "") == "_MODULES":
+            for key, value in zip(node.value.keys, node.value.values, strict=True):
+                table[key.value] = {element.value for element in value.elts}
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING":
+            for imported in node.body:
+                typed.setdefault(imported.module, set()).update(alias.name for alias in imported.names)
+    assert table == typed
+    assert listed == set().union(*table.values())

@@ -111,6 +111,8 @@ def _read_archive(file: Path) -> dict[str, np.ndarray]:
         raise VerbFileError(
             f"{file}: not a verb file: a verb file is an NPZ (zip) archive, this file starts with {magic!r}"
         )
+    # what zipfile raises on a damaged archive; NotImplementedError is its answer to a compression
+    # method it does not support, RuntimeError to an encrypted member
     damaged = (zipfile.BadZipFile, zlib.error, EOFError, OSError, KeyError, NotImplementedError, RuntimeError)
     try:
         with zipfile.ZipFile(file) as archive:

@@ -34,6 +34,7 @@ touches, 96 taught instructions) take their reported 6 hours: 867 Â· 20 s + 96 Â
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -118,13 +119,14 @@ ROLE_JOINTS = {
 
 
 # ------------------------------------------------------------------------------------- conventions
-class Convention:
+class Convention(abc.ABC):
     """The meaning M(I, q, g) (M, n) of touches (M, S) at postures (M, n) and gravity directions (M, 3)."""
 
     name = "convention"
 
+    @abc.abstractmethod
     def meaning(self, touches: FloatArray, postures: FloatArray, gravity: FloatArray) -> FloatArray:
-        raise NotImplementedError
+        """Each row's intended posture change (M, n), rad."""
 
 
 class PassiveConvention(Convention):
