@@ -355,11 +355,34 @@ def check_scenarios(args: argparse.Namespace, console: Console) -> int:
     )
 
 
+def add_ray_command(subparsers: argparse._SubParsersAction) -> None:
+    ray = subparsers.add_parser(
+        "ray",
+        help="kinesynth's local Ray instance: 'stop' stops it",
+        description=(
+            "--executor ray without --address starts a local Ray instance on its first run and reuses it "
+            "on later runs; it stops by itself when idle. 'stop' stops it now."
+        ),
+    )
+    actions = ray.add_subparsers(dest="ray_action", metavar="ACTION", required=True)
+    actions.add_parser("stop", help="stop kinesynth's local Ray instance").set_defaults(handler=run_ray_stop)
+
+
+def run_ray_stop(args: argparse.Namespace, console: Console) -> int:
+    from kinesynth.scenario.ray_instance import stop
+
+    console.print(
+        "stopped kinesynth's local Ray instance" if stop() else "no local Ray instance of kinesynth runs"
+    )
+    return 0
+
+
 #: Subcommand builders, in the order ``kinesynth --help`` lists them.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_robots_command,
     add_run_command,
     add_check_command,
+    add_ray_command,
 ]
 
 

@@ -10,9 +10,11 @@ raises ``KeyboardInterrupt`` to the caller, which has written nothing outside it
   start method).
 - ``ray`` (:class:`RayExecutor`): each job is one Ray task (``num_cpus=1``, not retried), on the cluster
   at ``address`` (``auto``: the one ``ray start --head`` started on this machine; ``ray://host:port``:
-  a remote cluster through Ray Client) or, without an address, on a local Ray instance started with
-  this machine's cores and shut down at the end. When Ray is already initialised in this process, its
-  instance is used as it is. The workers need kinesynth installed (the same version); the jobs carry
+  a remote cluster through Ray Client) or, without an address, on kinesynth's local Ray instance with
+  this machine's cores (or ``--jobs`` CPUs): the first such run starts it in a background process and
+  later runs join it (:mod:`kinesynth.scenario.ray_instance`; ``kinesynth ray stop`` stops it, and it
+  stops by itself when idle). When Ray is already initialised in this process, its instance is used
+  as it is. The workers need kinesynth installed (the same version); the jobs carry
   their scenario's contents and input files, so no path of this machine is needed there.
 """
 
@@ -117,24 +119,35 @@ class RayExecutor:
     """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance."""
 
     def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
+        if address is None:
+            from kinesynth.scenario.ray_instance import prepare_environment
+
+            prepare_environment()
         self.ray = import_ray()
         self.address = address
         self.cpus = cpus
         self.description = f"Ray at {address}" if address else "a local Ray instance"
 
     def _connect(self) -> bool:
-        """Start or join Ray unless this process already did; whether we did (and must shut it down)."""
+        """Join Ray unless this process already did; whether we did (and must disconnect at the end).
+
+        Without an address, the cluster is kinesynth's local instance (started now if none runs).
+        """
         ray = self.ray
         if ray.is_initialized():
             return False
-        options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
-        if self.address is None:
-            options.update(num_cpus=self.cpus or os.cpu_count() or 1, include_dashboard=False)
         with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
             warnings.simplefilter("always")
             try:
-                # "local": always a new instance, even when `ray start` left a cluster running here
-                ray.init(address=self.address or "local", **options)
+                if self.address is None:
+                    from kinesynth.scenario.ray_instance import join_address
+
+                    address = join_address(self.cpus or os.cpu_count() or 1)
+                else:
+                    address = self.address
+                ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+            except KinesynthError:
+                raise
             except Exception as err:  # Ray raises bare Exception when a node does not come up in time
                 where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
                 said = "".join(f" ({_one_line(w.message)})" for w in caught[:1])

@@ -97,6 +97,30 @@ def random_directions(rng: np.random.Generator, count: int, dim: int) -> FloatAr
     return d / norm
 
 
+class NormalBlocks:
+    """Standard normal rows of shape ``shape`` drawn from ``rng`` in blocks of several steps at once.
+
+    One NumPy call fills ``per_block`` steps (about 2^16 numbers), so a small rule does not pay the
+    Generator's call overhead every step. A block holds exactly the numbers that ``per_block`` successive
+    ``rng.standard_normal(shape)`` calls would give (the Generator fills arrays in order), so the block
+    size changes nothing but speed; the Generator's state runs up to one block ahead of what was used.
+    """
+
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, int], numbers: int = 1 << 16) -> None:
+        self.rng = rng
+        self.per_block = int(min(1024, max(1, numbers // (shape[0] * shape[1]))))
+        self.block = np.empty((self.per_block, *shape))
+        self.used = self.per_block
+
+    def next(self) -> FloatArray:
+        """The next (B, n) rows of normals: a view into the current block, the caller may overwrite it."""
+        if self.used == self.per_block:
+            self.rng.standard_normal(out=self.block)
+            self.used = 0
+        self.used += 1
+        return self.block[self.used - 1]
+
+
 class Klinokinesis:
     """The one-bit rule in ask/tell form: ``u = k.ask()``, act, then ``k.tell(improved)``.
 
@@ -107,6 +131,10 @@ class Klinokinesis:
     returns shape (n,), ``tell`` takes one bool), or B for B independent runs advanced together (``ask``
     returns (B, n), ``tell`` takes B bools); the B runs share one Generator, so run b of a batch is not
     the single run with another seed. The first direction is uniform on the sphere.
+
+    Every ``tell`` uses one Gaussian row ξ_t ~ N(0, I_n) per run (module docstring): an improved run
+    takes normalise(d_t + η ξ_t), any other run normalise(ξ_t), which is uniform on the sphere. The rows
+    come from :class:`NormalBlocks` and the update is done in place, so a step allocates only (B,) arrays.
     """
 
     def __init__(
@@ -118,10 +146,11 @@ class Klinokinesis:
         self.batch = None if batch is None else check_count(batch, "batch")
         self.rng = generator(seed)
         self.direction = random_directions(self.rng, self.batch or 1, self.dim)
+        self.normals = NormalBlocks(self.rng, self.direction.shape)
         self.steps = 0
 
     def ask(self) -> FloatArray:
-        """The motor command to apply next: ``step`` × direction, shape (n,) or (B, n)."""
+        """The motor command to apply next: ``step`` × direction, shape (n,) or (B, n) (a new array)."""
         command = self.step * self.direction
         return command[0] if self.batch is None else command
 
@@ -133,20 +162,19 @@ class Klinokinesis:
         Improved runs keep their direction perturbed by η; the others draw a new uniform direction.
         """
         flags = self.improvement(improved, delta_E)
-        if self.eta:
-            direction = self.direction + self.eta * self.rng.standard_normal(self.direction.shape)
-            norm = row_norms(direction)
-            if norm.min() <= 0.0:  # probability zero: a kept direction cancelled by its noise is redrawn
-                flags = flags & (norm[:, 0] > 0.0)
-                norm[norm <= 0.0] = 1.0
-            direction /= norm
-        else:
-            direction = self.direction.copy()
-        redraw = ~flags
-        count = int(np.count_nonzero(redraw))
-        if count:
-            direction[redraw] = random_directions(self.rng, count, self.dim)
-        self.direction = direction
+        noise = self.normals.next()
+        direction = self.direction
+        noise *= np.where(flags, self.eta, 1.0)[:, None]  # η ξ for kept runs, ξ for redrawn ones
+        direction *= flags[:, None]
+        direction += noise
+        norm = row_norms(direction)
+        if not self.eta:
+            norm[flags] = 1.0  # η = 0: a kept direction stays exactly as it was
+        if norm.min() <= 0.0:  # probability zero: a direction cancelled by its noise is redrawn
+            zero = norm[:, 0] <= 0.0
+            direction[zero] = random_directions(self.rng, int(zero.sum()), self.dim)
+            norm[zero] = 1.0
+        direction /= norm
         self.steps += 1
 
     def improvement(

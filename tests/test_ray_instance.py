@@ -1,0 +1,112 @@
+"""kinesynth's local Ray instance: started by the first ``--executor ray`` run without ``--address``,
+joined by the later ones, replaced when it does not match, stopped by ``kinesynth ray stop`` or when idle.
+
+The runs are separate processes (as a user's commands are), each with its own instance folder
+(``KINESYNTH_RAY_DIR``), so that the tests never meet an instance of the user's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from kinesynth.scenario.ray_instance import FOLDER_VARIABLE, IDLE_VARIABLE, read_record
+
+SWEEP = """robot: isac_arm
+units: {angle: deg}
+sweep: {elbow: [20, 40]}
+steps:
+  - keyframes:
+      name: lift
+      rate_hz: 20
+      keyframes:
+        - {time: 0, posture: rest}
+        - {time: 1.0, posture: rest, set: {right_elbow: "${elbow}"}}
+"""
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def kinesynth(folder: Path, *args: str, idle: str = "600") -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, FOLDER_VARIABLE: str(folder / "instance"), IDLE_VARIABLE: idle}
+    env.pop("RAY_ADDRESS", None)
+    return subprocess.run(
+        [sys.executable, "-m", "kinesynth.cli", *args], env=env, capture_output=True, text=True, timeout=600
+    )
+
+
+@pytest.fixture
+def instance_folder(tmp_path: Path):
+    yield tmp_path
+    record = read_record_in(tmp_path)
+    if record is not None and alive(record["pid"]):  # a failed test leaves nothing running
+        kinesynth(tmp_path, "ray", "stop")
+
+
+def read_record_in(folder: Path) -> dict | None:
+    path = folder / "instance" / "instance.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def test_first_run_starts_an_instance_later_runs_join_it_and_stop_ends_it(instance_folder: Path) -> None:
+    folder = instance_folder
+    (folder / "sweep.yaml").write_text(SWEEP, encoding="utf-8")
+    scenario = str(folder / "sweep.yaml")
+    first = kinesynth(folder, "run", scenario, "--out", str(folder / "a"), "--executor", "ray")
+    assert first.returncode == 0, first.stderr
+    record = read_record_in(folder)
+    assert record is not None and alive(record["pid"]), "the instance outlives the run that started it"
+    assert record["cpus"] == (os.cpu_count() or 1)
+
+    second = kinesynth(folder, "run", scenario, "--out", str(folder / "b"), "--executor", "ray")
+    assert second.returncode == 0, second.stderr
+    assert read_record_in(folder) == record, "the second run joined the same instance"
+    for name in ("lift.csv",):
+        for point in ("elbow-20", "elbow-40"):
+            a = (folder / "a" / point / "trajectories" / name).read_bytes()
+            assert a == (folder / "b" / point / "trajectories" / name).read_bytes()
+
+    other = kinesynth(folder, "run", scenario, "--out", str(folder / "c"), "--executor", "ray", "--jobs", "3")
+    assert other.returncode == 0, other.stderr
+    replaced = read_record_in(folder)
+    assert replaced is not None and replaced["cpus"] == 3 and replaced["pid"] != record["pid"]
+    assert not alive(record["pid"]), "an instance that does not match is stopped, not left running"
+
+    stop = kinesynth(folder, "ray", "stop")
+    assert stop.returncode == 0 and "stopped" in stop.stdout
+    assert not alive(replaced["pid"]) and read_record_in(folder) is None
+    again = kinesynth(folder, "ray", "stop")
+    assert again.returncode == 0 and "no local Ray instance" in again.stdout
+
+
+def test_an_idle_instance_stops_by_itself(tmp_path: Path) -> None:
+    env = {**os.environ, FOLDER_VARIABLE: str(tmp_path), IDLE_VARIABLE: "1", "RAY_AUTH_MODE": "token"}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "kinesynth.scenario.ray_instance", "--cpus", "1"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while read_record(tmp_path) is None and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert read_record(tmp_path) is not None, "the instance writes its record once it is up"
+        assert process.wait(timeout=120) == 0
+        assert read_record(tmp_path) is None, "an instance that stopped removes its record"
+    finally:
+        if process.poll() is None:
+            process.terminate()
+            process.wait(timeout=60)
