@@ -188,3 +188,38 @@ def test_tell_and_minimize_reject_bad_input() -> None:
         ks.klinokinesis_minimize(lambda x: float("nan"), np.zeros(2), 0.1, 0.1, budget=5)
     with pytest.raises(ks.InvalidInputError, match="x0 must be a finite 1-D array"):
         ks.klinokinesis_minimize(np.sum, np.zeros((2, 2)), 0.1, 0.1, budget=5)
+
+
+def test_batched_rule_is_one_gaussian_row_per_run_a_step() -> None:
+    """The documented update, written out: kept runs normalise(d + η ξ), the others normalise(ξ), with ξ
+    the Generator's next (B, n) normals; drawing them in blocks changes nothing."""
+    dim, runs, eta = 3, 6, 0.25
+    rule = ks.Klinokinesis(dim, eta, step=2.0, seed=11, batch=runs)
+    rng = np.random.default_rng(11)
+    d = rng.standard_normal((runs, dim))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    bits = np.random.default_rng(0).random((40, runs)) < 0.6
+    for flags in bits:
+        np.testing.assert_allclose(rule.ask(), 2.0 * d, rtol=0, atol=1e-12)
+        rule.tell(flags)
+        xi = rng.standard_normal((runs, dim))
+        d = np.where(flags[:, None], d + eta * xi, xi)
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+    assert rule.normals.per_block > 1, "the test must cover more than one step per block"
+
+
+def test_block_size_does_not_change_a_run() -> None:
+    from kinesynth.solvers.klinokinesis import NormalBlocks
+
+    def commands(numbers: int | None) -> np.ndarray:
+        rule = ks.Klinokinesis(4, 0.3, seed=2, batch=3)
+        if numbers is not None:
+            rule.normals = NormalBlocks(rule.rng, rule.direction.shape, numbers)
+        out = []
+        for t in range(30):
+            out.append(rule.ask())
+            rule.tell(np.array([t % 2 == 0, True, t % 3 == 0]))
+        return np.array(out)
+
+    np.testing.assert_array_equal(commands(None), commands(1))
+    np.testing.assert_array_equal(commands(None), commands(12 * 7))

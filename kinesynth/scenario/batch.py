@@ -35,7 +35,13 @@ from kinesynth.scenario.layout import (
 )
 from kinesynth.scenario.metrics import json_bytes
 from kinesynth.scenario.progress import JobProgress
-from kinesynth.scenario.regression import STATUS_UPDATED, Comparison, compare, update_goldens
+from kinesynth.scenario.regression import (
+    STATUS_UPDATED,
+    Comparison,
+    compare,
+    compare_figures,
+    update_goldens,
+)
 from kinesynth.scenario.schema import ScenarioError, ScenarioFile, load_scenario
 
 __all__ = ["JobOutcome", "check_command", "find_scenarios", "load_all", "run_command", "run_many"]
@@ -302,6 +308,8 @@ def trajectory_table(outcome: JobOutcome, title: str) -> Table:
     table.add_column("RMS vs truth (rad)", justify="right")
     untimed = over = False
     for name, metrics in outcome.summary.items():
+        if metrics.get("kind") == "path":  # named coordinates, not a motion of the robot
+            continue
         distance = (metrics.get("min_distance") or {}).get("distance_m")
         timed = bool(metrics.get("timed"))
         untimed = untimed or not timed
@@ -394,23 +402,32 @@ def check_command(
         if any(o.error for o in mine):
             continue
         if update:
-            update_goldens(scenario.golden_dir, [(o.variant, o.trajectories, o.golden) for o in mine])
+            runs = [(o.variant, o.trajectories, o.golden) for o in mine]
+            update_goldens(scenario.golden_dir, runs, {o.variant: o.figures for o in mine})
             for o in mine:
                 rows += [
                     Comparison(scenario.name, o.label, n, STATUS_UPDATED, samples=o.trajectories[n].n_samples)
                     for n in o.golden
                 ]
+                rows += [
+                    Comparison(
+                        scenario.name, o.label, f"{n} (figures)", STATUS_UPDATED, samples=len(f.values)
+                    )
+                    for n, f in o.figures.items()
+                ]
             continue
         for variant, model in scenario.variants:
             outcome = next(o for o in mine if o.variant == variant.id)
+            folder = golden_folder(scenario.golden_dir, variant.id)
             rows += compare(
                 scenario.name,
                 variant.label,
                 outcome.trajectories,
                 outcome.golden,
-                golden_folder(scenario.golden_dir, variant.id),
+                folder,
                 model.tolerances.si(model.units),
             )
+            rows += compare_figures(scenario.name, variant.label, outcome.figures, folder)
     console.print(check_table(rows, update))
     regressions = [r for r in rows if r.failed]
     if update:
@@ -455,5 +472,8 @@ def check_table(rows: list[Comparison], update: bool) -> Table:
             Text(row.status, style=style),
             Text(row.detail),
         )
-    table.caption = "deviations in rad (m for prismatic joints), largest over samples and joints"
+    table.caption = (
+        "deviations in rad (m for prismatic joints; a path's in its coordinates' units), largest over samples "
+        "and joints; figures: the deviation of the one nearest its tolerance, 'samples' the number of figures"
+    )
     return table

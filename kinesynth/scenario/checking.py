@@ -20,12 +20,15 @@ from kinesynth.scenario.layout import RESERVED_FILES, TRAJECTORY_FOLDER
 from kinesynth.scenario.spec import KeyframeSpec, check_output
 from kinesynth.scenario.yamlfile import Source
 
-__all__ = ["TRAJECTORY_KINDS", "CheckContext", "Product", "ProductKind"]
+__all__ = ["GOLDEN_KINDS", "TRAJECTORY_KINDS", "CheckContext", "Product", "ProductKind"]
 
-#: "motion": a keyframe motion and its sampled trajectory
-ProductKind = Literal["examples", "verb", "trajectory", "motion"]
+#: "motion": a keyframe motion and its sampled trajectory; "path": a trajectory over named coordinates
+#: that are not the robot's joints (with figures, :mod:`kinesynth.scenario.figures`)
+ProductKind = Literal["examples", "verb", "trajectory", "motion", "path"]
 #: the product kinds a step that reads a trajectory accepts
 TRAJECTORY_KINDS: tuple[ProductKind, ...] = ("trajectory", "motion")
+#: the product kinds ``check`` compares with goldens (the scenario's ``golden`` list names them)
+GOLDEN_KINDS: tuple[ProductKind, ...] = (*TRAJECTORY_KINDS, "path")
 
 
 @dataclass

@@ -21,6 +21,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from kinesynth.errors import KinesynthError
+from kinesynth.scenario.figures import Figures
 from kinesynth.scenario.runner import TRACEBACK_VARIABLE, RunResult, ScenarioRunError, run_variant
 from kinesynth.scenario.schema import ScenarioError, ScenarioFile, load_scenario
 from kinesynth.trajectory import Trajectory
@@ -64,6 +65,7 @@ class JobOutcome:
     steps: int
     trajectories: dict[str, Trajectory] = field(default_factory=dict)
     golden: list[str] = field(default_factory=list)
+    figures: dict[str, Figures] = field(default_factory=dict)  #: golden-checked figures
     summary: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     files: list[str] = field(default_factory=list)
@@ -188,6 +190,7 @@ def _outcome(job: Job, result: RunResult) -> JobOutcome:
         job.steps,
         trajectories=result.trajectories,
         golden=result.golden,
+        figures=result.figures,
         summary={name: metrics.get(name, {}) for name in result.trajectories},
         warnings=result.warnings,
         files=result.files,

@@ -9,7 +9,7 @@ A run of ``scenarios/<name>.yaml`` writes a results folder::
 
 and, for a sweep, one such folder per sweep point (``<folder>/<point id>/``) beside a ``metrics.json``
 that summarises the points. Golden trajectories are ``<scenario folder>/golden/<name>/<trajectory>.csv``
-(``golden/<name>/<point id>/`` for a sweep).
+(``golden/<name>/<point id>/`` for a sweep), golden figures ``<figures name>.figures.json`` beside them.
 
 A run writes into a temporary folder beside its destination (:func:`temporary_folder`) and
 :func:`commit` moves it into place: an existing results folder is first renamed to
@@ -27,6 +27,7 @@ from pathlib import Path
 from kinesynth.errors import KinesynthError
 
 __all__ = [
+    "FIGURES_SUFFIX",
     "GOLDEN_FOLDER",
     "METRICS_FILE",
     "PREVIOUS_SUFFIX",
@@ -39,6 +40,8 @@ __all__ = [
     "commit",
     "discard",
     "golden_dir",
+    "golden_figure_names",
+    "golden_figures_file",
     "golden_file",
     "golden_folder",
     "golden_names",
@@ -57,6 +60,8 @@ GOLDEN_FOLDER = "golden"
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 #: trajectories in results folders and goldens are CSV files (full precision)
 TRAJECTORY_SUFFIX = ".csv"
+#: golden figures (a step's checked numbers) are JSON files
+FIGURES_SUFFIX = ".figures.json"
 
 
 def trajectory_file(name: str) -> str:
@@ -67,6 +72,17 @@ def trajectory_file(name: str) -> str:
 def golden_file(folder: Path, name: str) -> Path:
     """The golden trajectory ``name`` in the golden folder of one sweep point."""
     return folder / f"{name}{TRAJECTORY_SUFFIX}"
+
+
+def golden_figures_file(folder: Path, name: str) -> Path:
+    """The golden figures ``name`` (:mod:`kinesynth.scenario.figures`) in the golden folder of one point."""
+    return folder / f"{name}{FIGURES_SUFFIX}"
+
+
+def golden_figure_names(folder: Path) -> list[str]:
+    """The names of the golden figures stored in ``folder`` (sorted)."""
+    found = folder.glob(f"*{FIGURES_SUFFIX}") if folder.is_dir() else []
+    return sorted(p.name.removesuffix(FIGURES_SUFFIX) for p in found)
 
 
 def golden_names(folder: Path) -> list[str]:

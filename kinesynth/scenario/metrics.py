@@ -1,10 +1,11 @@
 """The figures ``metrics.json`` gives for every trajectory of a run, and its JSON encoding.
 
-Per trajectory: samples, duration, the worst ratio to each joint limit (position: distance from the
+Per trajectory of the robot: samples, duration, the worst ratio to each joint limit (position: distance from the
 middle of the range over half the range; velocity and acceleration by finite differences of the
 samples) with its joint and time, and the minimum collision distance over (at most
 :data:`DISTANCE_SAMPLES` of) the samples with its pair. All SI. JSON has no inf or NaN: non-finite
-figures are written as null.
+figures are written as null. A path (named coordinates, :mod:`kinesynth.scenario.figures`) gets its
+samples, duration and coordinate names.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from kinesynth.robots import Robot
 from kinesynth.trajectory import Trajectory
 
-__all__ = ["DISTANCE_HORIZON", "DISTANCE_SAMPLES", "finite", "json_bytes", "trajectory_report"]
+__all__ = ["DISTANCE_HORIZON", "DISTANCE_SAMPLES", "finite", "json_bytes", "path_report", "trajectory_report"]
 
 #: collision distances are computed exactly below this (m); farther pairs only by bounding spheres
 DISTANCE_HORIZON = 0.2
@@ -68,6 +69,11 @@ def trajectory_report(robot: Robot, traj: Trajectory, full: np.ndarray) -> dict[
         "worst_limit_ratio": _limit_ratios(robot, traj),
         "min_distance": _min_distance(robot, traj, full),
     }
+
+
+def path_report(path: Trajectory) -> dict[str, Any]:
+    """The figures of a path (named coordinates, not joints: no limits, no collision distances)."""
+    return {"samples": path.n_samples, "duration_s": path.duration, "coordinates": list(path.joint_names)}
 
 
 def finite(value: Any) -> Any:

@@ -6,6 +6,9 @@ The golden trajectories of ``scenarios/<name>.yaml`` are ``scenarios/golden/<nam
 joints and samples, its sample times are within ``tolerances.time`` and, per joint, its largest
 deviation is within ``tolerances.position`` and its RMS deviation within ``tolerances.rms``.
 A golden trajectory the scenario no longer makes, or a trajectory without a golden, fails too.
+A path (named coordinates, not joints) is compared the same way, its tolerances in its coordinates'
+units. Checked figures (:mod:`kinesynth.scenario.figures`) are compared by :func:`compare_figures`,
+each within the tolerance its step declares, with the same rules for missing and extra goldens.
 Goldens are only written by :func:`update_goldens`, and then all of a scenario's at once (written
 beside them, then swapped in).
 """
@@ -22,10 +25,17 @@ from pathlib import Path
 import numpy as np
 
 from kinesynth.errors import KinesynthError
-from kinesynth.scenario.layout import golden_file, golden_folder, golden_names
+from kinesynth.scenario.figures import Figures, load_figures
+from kinesynth.scenario.layout import (
+    golden_figure_names,
+    golden_figures_file,
+    golden_file,
+    golden_folder,
+    golden_names,
+)
 from kinesynth.trajectory import Trajectory
 
-__all__ = ["Comparison", "compare", "golden_folder", "update_goldens"]
+__all__ = ["Comparison", "compare", "compare_figures", "golden_folder", "update_goldens"]
 
 STATUS_OK = "ok"
 STATUS_REGRESSION = "REGRESSION"
@@ -154,8 +164,65 @@ def _compare_one(
     )
 
 
-def update_goldens(golden_dir: Path, runs: list[tuple[str, dict[str, Trajectory], list[str]]]) -> None:
-    """Replace every golden of a scenario by ``runs``: (variant id, trajectories, names to keep).
+def compare_figures(
+    scenario: str, variant: str, produced: dict[str, Figures], folder: Path
+) -> list[Comparison]:
+    """Compare every figure of ``produced`` with the golden figures in ``folder`` (one row per set)."""
+    rows = []
+    for name, figures in produced.items():
+        path = golden_figures_file(folder, name)
+        base = {"scenario": scenario, "variant": variant, "trajectory": f"{name} (figures)"}
+        if not path.is_file():
+            detail = "no golden figures; run check --update to add them"
+            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=detail))
+            continue
+        try:
+            golden = load_figures(path)
+        except KinesynthError as err:
+            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=f"golden unreadable: {err}"))
+            continue
+        rows.append(_compare_figures(base, figures, golden))
+    for name in golden_figure_names(folder):
+        if name not in produced:
+            detail = "golden figures no longer made by the scenario (check --update removes them)"
+            rows.append(Comparison(scenario, variant, f"{name} (figures)", STATUS_REGRESSION, detail=detail))
+    return rows
+
+
+def _compare_figures(base: dict, figures: Figures, golden: dict[str, float | None]) -> Comparison:
+    detail = [f"figure {n!r} is new" for n in figures.values if n not in golden]
+    detail += [f"figure {n!r} is no longer made" for n in golden if n not in figures.values]
+    shared = [n for n in figures.values if n in golden]
+    worst_name, worst_ratio = None, -1.0
+    for name in shared:
+        deviation = figures.deviation(name, golden[name])
+        tolerance = figures.tolerances[name]
+        if deviation > tolerance:
+            detail.append(
+                f"{name} = {figures.values[name]!r}, golden {golden[name]!r} (tolerance {tolerance:.3g})"
+            )
+        ratio = deviation / tolerance if tolerance > 0 else (np.inf if deviation > 0 else 0.0)
+        if ratio > worst_ratio:  # the figure closest to (or furthest beyond) its tolerance
+            worst_name, worst_ratio = name, ratio
+    worst = None if worst_name is None else figures.deviation(worst_name, golden[worst_name])
+    return Comparison(
+        **base,
+        status=STATUS_REGRESSION if detail else STATUS_OK,
+        samples=len(figures.values),
+        max_deviation=worst,
+        joint=worst_name,
+        tolerance=None if worst_name is None else figures.tolerances[worst_name],
+        detail="; ".join(detail),
+    )
+
+
+def update_goldens(
+    golden_dir: Path,
+    runs: list[tuple[str, dict[str, Trajectory], list[str]]],
+    figures: dict[str, dict[str, Figures]] | None = None,
+) -> None:
+    """Replace every golden of a scenario by ``runs``: (variant id, trajectories, names to keep), and
+    the golden figures by ``figures`` (variant id -> name -> figures).
 
     The new goldens are written into a folder beside ``golden_dir`` and swapped in, so a failure
     leaves the old goldens as they were.
@@ -170,6 +237,8 @@ def update_goldens(golden_dir: Path, runs: list[tuple[str, dict[str, Trajectory]
             folder.mkdir(parents=True, exist_ok=True)
             for name in names:
                 trajectories[name].save(golden_file(folder, name))
+            for name, values in (figures or {}).get(variant, {}).items():
+                values.save(golden_figures_file(folder, name))
         if golden_dir.exists():
             os.replace(golden_dir, old)
         os.replace(tmp, golden_dir)

@@ -20,7 +20,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ import kinesynth
 from kinesynth.errors import KinesynthError
 from kinesynth.io import atomic_write
 from kinesynth.robots import load_robot
+from kinesynth.scenario.figures import Figures
 from kinesynth.scenario.layout import (
     METRICS_FILE,
     PREVIOUS_SUFFIX,
@@ -37,7 +38,7 @@ from kinesynth.scenario.layout import (
     temporary_folder,
     trajectory_file,
 )
-from kinesynth.scenario.metrics import finite, json_bytes, trajectory_report
+from kinesynth.scenario.metrics import finite, json_bytes, path_report, trajectory_report
 from kinesynth.scenario.schema import Scenario, ScenarioFile
 from kinesynth.scenario.spec import Spec
 from kinesynth.scenario.state import ExampleSet, RunState
@@ -69,7 +70,8 @@ class ScenarioRunError(KinesynthError):
 
 @dataclass
 class RunResult:
-    """What one run made: its trajectories (name -> Trajectory, in step order), metrics and files."""
+    """What one run made: its trajectories (name -> Trajectory, in step order; paths included), the
+    names ``check`` compares, its checked figures, metrics and files."""
 
     scenario: str
     variant: Variant
@@ -80,6 +82,7 @@ class RunResult:
     files: list[str]
     warnings: list[str]
     seconds: float
+    figures: dict[str, Figures] = field(default_factory=dict)  #: the golden-checked figures
 
 
 def _one_line(text: object) -> str:
@@ -140,7 +143,10 @@ class _Runner:
         state = self.state
         for name in state.order:
             traj = state.trajectories[name]
-            report = trajectory_report(state.robot, traj, state.full(traj).positions)
+            if name in state.paths:
+                report = path_report(traj)
+            else:
+                report = trajectory_report(state.robot, traj, state.full(traj).positions)
             state.trajectory_metrics.setdefault(name, {}).update(report)
         for name in state.order:
             state.write(trajectory_file(name), state.trajectories[name].save)
@@ -194,6 +200,7 @@ def run_variant(
         runner.run_step(index, kind, spec)
     state = runner.state
     golden = list(model.golden) if model.golden is not None else list(state.order)
+    figures = {n: f for n, f in state.figures.items() if model.golden is None or n in model.golden}
     metrics: dict[str, Any] = {}
     if out is not None:
         if progress is not None:
@@ -209,4 +216,5 @@ def run_variant(
         files=list(state.files),
         warnings=list(runner.warnings),
         seconds=time.perf_counter() - started,
+        figures=figures,
     )

@@ -50,7 +50,7 @@ from pydantic_core import PydanticCustomError
 
 from kinesynth.errors import KinesynthError
 from kinesynth.robots import list_robots, load_robot
-from kinesynth.scenario.checking import TRAJECTORY_KINDS, CheckContext
+from kinesynth.scenario.checking import GOLDEN_KINDS, CheckContext
 from kinesynth.scenario.layout import SCENARIO_SUFFIXES, golden_dir
 from kinesynth.scenario.spec import (
     ANGLE_UNITS,
@@ -219,10 +219,11 @@ def cross_check(source: Source, model: Scenario) -> list[str]:
         STEPS[kind].check(context, ("steps", index, kind), index, spec)
     for i, name in enumerate(model.golden or []):
         product = context.products.get(name)
-        if product is None or product.kind not in TRAJECTORY_KINDS:
-            known = [n for n, p in context.products.items() if p.kind in TRAJECTORY_KINDS]
+        if product is None or product.kind not in GOLDEN_KINDS:
+            known = [n for n, p in context.products.items() if p.kind in GOLDEN_KINDS]
             context.add(
-                ("golden", i), f"no trajectory named {name!r}; trajectories: {', '.join(known) or 'none'}"
+                ("golden", i),
+                f"no trajectory named {name!r} (nor a path); trajectories and paths: {', '.join(known) or 'none'}",
             )
     return context.problems
 

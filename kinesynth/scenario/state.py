@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from kinesynth.robots import Robot
+from kinesynth.scenario.figures import Figures
 from kinesynth.scenario.spec import KeyframeSpec, Units
 from kinesynth.scenario.sweep import Variant
 from kinesynth.synthesis.keyframes import KeyframeMotion
@@ -97,6 +98,8 @@ class RunState:
         self.latest: dict[str, str] = {}
         self.order: list[str] = []
         self.trajectory_metrics: dict[str, dict[str, Any]] = {}
+        self.paths: set[str] = set()  #: trajectories over named coordinates, not the robot's joints
+        self.figures: dict[str, Figures] = {}
         self.files: list[str] = []
 
     @property
@@ -128,6 +131,19 @@ class RunState:
         self.order.append(name)
         self.latest["trajectory"] = name
         self.trajectory_metrics.setdefault(name, {}).update({**(detail or {}), "timed": timed})
+
+    def add_path(self, name: str, path: Trajectory, detail: dict[str, Any] | None = None) -> None:
+        """A path: a trajectory whose columns are named coordinates (``x``, ``heading``, ...), not the
+        robot's joints. Written and golden-checked like a trajectory; no later step reads it as a motion
+        (it is not the latest trajectory) and it gets no joint-limit figures."""
+        self.trajectories[name] = path
+        self.order.append(name)
+        self.paths.add(name)
+        self.trajectory_metrics.setdefault(name, {}).update({**(detail or {}), "kind": "path"})
+
+    def add_figures(self, name: str, figures: Figures) -> None:
+        """Figures golden-checked under ``name`` (:mod:`kinesynth.scenario.figures`)."""
+        self.figures[name] = figures
 
     def _pick(self, kind: str, name: str | None, store: dict[str, T]) -> tuple[str, T]:
         key = self.latest[kind] if name is None else name

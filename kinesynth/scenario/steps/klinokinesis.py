@@ -7,7 +7,11 @@
 - ``application: mobile``: the simulated two-wheel robot with a panoramic camera reaches a red
   hemisphere under ``fault`` in ``trials`` seeded trials
   (:func:`kinesynth.synthesis.klinokinesis_mobile.reach_hemisphere`). It is not the scenario's robot, so
-  it makes no trajectory: its success rate and times go to ``metrics.json``.
+  it makes no joint trajectory. Its outputs (:mod:`kinesynth.scenario.figures`), both compared by
+  ``check``: the planar path of the first ``paths`` trials, a path named after the step with
+  coordinates ``trial<k>_x``, ``trial<k>_y`` (m) and ``trial<k>_heading`` (rad) every 0.1 s (a trial
+  that reached the target stays where it stopped), and the figures :data:`MOBILE_TOLERANCES` (success
+  rate, median time to the target, mean travel efficiency), which also go to ``metrics.json``.
 
 ``plot`` (a .png) draws the hand's distance to each target over time (arm) or the trials' paths (mobile).
 """
@@ -23,6 +27,7 @@ from pydantic import Field
 
 from kinesynth.scenario import plots
 from kinesynth.scenario.checking import CheckContext, Product
+from kinesynth.scenario.figures import Figures
 from kinesynth.scenario.spec import (
     FiniteFloat,
     Name,
@@ -35,12 +40,17 @@ from kinesynth.scenario.state import RunState
 from kinesynth.scenario.step import Location, StepType
 from kinesynth.synthesis.klinokinesis_arm import ArmReachResult, reach_targets
 from kinesynth.synthesis.klinokinesis_mobile import MobileReachResult, faulty_robot, reach_hemisphere
+from kinesynth.trajectory import Trajectory
 
-__all__ = ["STEP", "KlinokinesisSpec"]
+__all__ = ["MOBILE_TOLERANCES", "STEP", "KlinokinesisSpec"]
 
 SUFFIXES = (".png",)
 HEMISPHERE_RADIUS = 0.2  #: m, the red hemisphere at the origin (mobile)
 Fault = Literal["none", "wheel_size", "wheel_axis", "wheel_uncontrollable", "camera_obscured"]
+MOBILE_DT = 0.1  #: s, the mobile robot's command period
+#: the mobile figures ``check`` compares and their absolute tolerances: a success rate is a ratio of
+#: counts (exact), a time a whole number of 0.1 s steps, an efficiency a ratio of lengths and times
+MOBILE_TOLERANCES = {"success_rate": 0.0, "median_time_s": 1e-9, "mean_efficiency": 1e-9}
 
 
 class KlinokinesisSpec(NamedSpec):
@@ -64,6 +74,7 @@ class KlinokinesisSpec(NamedSpec):
     fault: Fault = "none"  #: mobile: the hardware fault
     trials: int = Field(default=20, ge=1, le=10_000)  #: mobile: seeded trials
     steps: int = Field(default=600, ge=1, le=100_000)  #: mobile: most steps (0.1 s each) per trial
+    paths: int = Field(default=3, ge=0, le=100)  #: mobile: trials whose path is the step's product
 
 
 def check(c: CheckContext, loc: Location, index: int, spec: KlinokinesisSpec) -> None:
@@ -74,6 +85,10 @@ def check(c: CheckContext, loc: Location, index: int, spec: KlinokinesisSpec) ->
         for key in arm_keys:
             if getattr(spec, key) is not None:
                 c.add((*loc, key), f"'{key}' is for application 'arm'; remove it")
+        if spec.paths > spec.trials:
+            c.add((*loc, "paths"), f"'paths' ({spec.paths}) cannot exceed 'trials' ({spec.trials})")
+        elif spec.paths:
+            c.define(loc, spec.name, Product("path", index))
         return
     if spec.frame is None:
         c.add(loc, "application 'arm' needs 'frame' (the frame that reaches)")
@@ -148,17 +163,28 @@ def run_mobile(state: RunState, spec: KlinokinesisSpec) -> tuple[dict[str, Any],
         trials=spec.trials,
         seed=state.seed,
         steps=spec.steps,
+        dt=MOBILE_DT,
         hemisphere_radius=HEMISPHERE_RADIUS,
     )
     reached = result.time[result.success]
-    metrics = {
-        "fault": spec.fault,
-        "trials": spec.trials,
+    figures = {
         "success_rate": result.success_rate,
         "median_time_s": float(np.median(reached)) if reached.size else None,
         "mean_efficiency": float(result.efficiency.mean()),
     }
+    state.add_figures(spec.name, Figures(figures, dict(MOBILE_TOLERANCES)))
+    if spec.paths:
+        state.add_path(spec.name, trial_paths(result, spec.paths), {"made_by": "klinokinesis"})
+    metrics = {"fault": spec.fault, "trials": spec.trials, **figures}
     return metrics, mobile_figure(state, spec, result)
+
+
+def trial_paths(result: MobileReachResult, trials: int) -> Trajectory:
+    """The (x, y, heading) path of the first ``trials`` trials as one trajectory over named coordinates."""
+    poses = result.path[:, :trials, :]  # (T, trials, 3)
+    names = [f"trial{k + 1}_{c}" for k in range(trials) for c in ("x", "y", "heading")]
+    times = MOBILE_DT * np.arange(poses.shape[0])
+    return Trajectory(times, poses.reshape(poses.shape[0], 3 * trials), names)
 
 
 def mobile_figure(state: RunState, spec: KlinokinesisSpec, result: MobileReachResult) -> Figure:
