@@ -1,37 +1,38 @@
-"""Benchmark: a 64-point sweep on the local process pool and on Ray, on the same cores, in the same run.
+"""Benchmark: a 64-point sweep run by ``kinesynth run`` on the local pool and on Ray, on the same cores.
 
 The sweep (8 x 8 points) is a keyframe motion of ``isac_arm`` timed with TOPP-RA at each point, the
-results folder written as ``kinesynth run`` writes it (trajectories, metrics.json, scenario.yaml). Each
-repeat runs it
+results folder written as ``kinesynth run`` writes it (trajectories, metrics.json, scenario.yaml). Every
+figure is the wall time of one ``kinesynth run`` command in a new process, as a user types it, so it
+includes Python's start, the imports and writing the results. Each repeat runs, interleaved:
 
-- ``local``: ``--executor local --jobs 2`` (a pool of 2 spawned processes, started for the run, as the
-  command does);
-- ``ray``: ``--executor ray`` on a local Ray instance with 2 CPUs that is already running (as on a
-  cluster), each point one task;
-- ``ray cold``: the same, starting and stopping the instance within the run (what ``kinesynth run
-  --executor ray`` without ``--address`` does on a laptop).
+- ``local``: ``--executor local --jobs 2`` (a pool of 2 spawned processes, started for the run);
+- ``ray cold``: ``--executor ray`` (no address) with no kinesynth Ray instance running: the run starts
+  one (:mod:`kinesynth.scenario.ray_instance`), which then stays up;
+- ``ray warm``: ``--executor ray`` again, joining the instance the previous run started (what every
+  run after the first one does).
 
-Reported: median wall time over repeats (local and ray alternate), the ratio ray / local with the target
-(at most 1.3 for the running instance), and the overhead per task: the core-seconds of the run not
-spent inside the tasks' own runs, ``(wall x cores - sum of task seconds) / tasks``.
+The instance lives in a private folder of this benchmark (``KINESYNTH_RAY_DIR``) and is stopped
+before each cold run and at the end. Reported: medians over the repeats, the ratio to the local pool
+(target: at most 1.3), the overhead per task (``(wall x cores - sum of the points' own seconds) /
+points``) and the load average before and after.
 
-    python benchmarks/batch.py [--quick]
+    python benchmarks/batch.py [--quick] [--repeats N]
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
+import json
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
-from kinesynth.scenario import load_scenario
-from kinesynth.scenario.batch import run_scenarios
-from kinesynth.scenario.executors import Executor, LocalExecutor, RayExecutor
-from kinesynth.scenario.jobs import JobOutcome
+from kinesynth.scenario.ray_instance import FOLDER_VARIABLE
 
 CORES = 2
 TARGET_RATIO = 1.3
@@ -49,77 +50,71 @@ steps:
         - {{time: 1.0, posture: rest, set: {{right_elbow: "${{elbow}}", right_shoulder_pitch: "${{shoulder}}"}}}}
   - time: {{name: lift_timed, rate_hz: 50}}
 """
+COMMANDS = {
+    "local": ["--executor", "local", "--jobs", str(CORES)],
+    "ray cold": ["--executor", "ray", "--jobs", str(CORES)],
+    "ray warm": ["--executor", "ray", "--jobs", str(CORES)],
+}
 
 
-def timed_run(folder: Path, executor: Callable[[], Executor], repeat: int) -> tuple[float, list[JobOutcome]]:
-    scenario = load_scenario(folder / "sweep.yaml")
+def kinesynth(env: dict[str, str], *args: str) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "kinesynth.cli", *args], env=env, capture_output=True, text=True
+    )
+    if done.returncode != 0:
+        raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
+
+
+def timed_run(env: dict[str, str], scenario: Path, out: Path, options: list[str]) -> tuple[float, float]:
+    """Wall time of one ``kinesynth run`` and the sum of its points' own seconds."""
     started = time.perf_counter()
-    outcomes, _ = run_scenarios([scenario], executor(), {scenario.name: folder / f"out-{repeat}"})
+    kinesynth(env, "run", str(scenario), "--out", str(out), "--quiet", *options)
     wall = time.perf_counter() - started
-    failed = [o.where for o in outcomes if o.error]
-    if failed:
-        raise SystemExit(f"benchmark run failed at {failed[:3]}: {outcomes[0].error}")
-    return wall, outcomes
-
-
-def overhead(wall: float, outcomes: Sequence[JobOutcome]) -> float:
-    return (wall * CORES - sum(o.seconds for o in outcomes)) / len(outcomes)
-
-
-def cold_ray() -> Executor:
-    import ray
-
-    ray.shutdown()
-    return RayExecutor(cpus=CORES)
+    points = [json.loads(p.read_text())["seconds"] for p in out.glob("*/metrics.json")]
+    return wall, sum(points)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="one repeat (default 3)")
+    parser.add_argument("--quick", action="store_true", help="one repeat")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats (default 3)")
     args = parser.parse_args(argv)
-    import ray  # here, not at the top: the local pool's spawned workers import this module again
-
-    repeats = 1 if args.quick else 3
-    rows: dict[str, list[tuple[float, float]]] = {"local": [], "ray": [], "ray cold": []}
+    repeats = 1 if args.quick else max(args.repeats, 1)
+    rows: dict[str, list[tuple[float, float]]] = {name: [] for name in COMMANDS}
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="kinesynth-bench-") as tmp:
         folder = Path(tmp)
-        (folder / "sweep.yaml").write_text(SCENARIO, encoding="utf-8")
-        points = len(load_scenario(folder / "sweep.yaml").variants)
-        started = time.perf_counter()
-        ray.init(
-            address="local",
-            num_cpus=CORES,
-            include_dashboard=False,
-            log_to_driver=False,
-            logging_level=logging.ERROR,
-        )
-        startup = time.perf_counter() - started
-        timed_run(folder, lambda: RayExecutor(cpus=CORES), -1)  # the workers import kinesynth once
-        for k in range(repeats):
-            for name, make in (
-                ("local", lambda: LocalExecutor(CORES)),
-                ("ray", lambda: RayExecutor(cpus=CORES)),
-            ):
-                wall, outcomes = timed_run(folder, make, 2 * k + (name == "ray"))
-                rows[name].append((wall, overhead(wall, outcomes)))
-                print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s", flush=True)
-        wall, outcomes = timed_run(folder, cold_ray, 100)
-        rows["ray cold"].append((wall, overhead(wall, outcomes)))
-        ray.shutdown()
+        scenario = folder / "sweep.yaml"
+        scenario.write_text(SCENARIO, encoding="utf-8")
+        env = {**os.environ, FOLDER_VARIABLE: str(folder / "ray")}
+        env.pop("RAY_ADDRESS", None)
+        points = len(ELBOW) * len(SHOULDER)
+        try:
+            for k in range(repeats):
+                for name, options in COMMANDS.items():
+                    if name == "ray cold":
+                        kinesynth(env, "ray", "stop")
+                    wall, task_seconds = timed_run(env, scenario, folder / f"out-{k}-{name}", options)
+                    rows[name].append((wall, (wall * CORES - task_seconds) / points))
+                    print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s", flush=True)
+        finally:
+            kinesynth(env, "ray", "stop")
+    load_after = os.getloadavg()
     local = statistics.median(w for w, _ in rows["local"])
     print(
-        f"\n{points}-point sweep on {CORES} cores (isac_arm keyframes + TOPP-RA per point, results written)"
+        f"\n{points}-point sweep on {CORES} cores (isac_arm keyframes + TOPP-RA per point, results written),"
     )
-    print(f"Ray instance start (once): {startup:.1f} s\n")
+    print(f"each a `kinesynth run` command in a new process; medians of {repeats} interleaved repeats")
+    print(f"load average (1, 5, 15 min): before {load_before}, after {load_after}\n")
     print(f"{'executor':<10} {'wall (s)':>9} {'/ local':>8} {'overhead per task (ms)':>23}")
     for name, values in rows.items():
         wall = statistics.median(w for w, _ in values)
         per_task = statistics.median(o for _, o in values)
         print(f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}")
-    ratio = statistics.median(w for w, _ in rows["ray"]) / local
-    verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
-    print(f"\nray / local = {ratio:.2f} (target <= {TARGET_RATIO}, running instance): {verdict} the target")
-    print("ray cold includes starting and stopping the local Ray instance (one repeat).")
+    for name in ("ray warm", "ray cold"):
+        ratio = statistics.median(w for w, _ in rows[name]) / local
+        verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
+        print(f"{name} / local = {ratio:.2f} (target <= {TARGET_RATIO}): {verdict} the target")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -93,13 +94,19 @@ def steps_per_second(dim: int, batch: int | None, steps: int, repeats: int) -> f
 
 def speed_section(report: Report, quick: bool) -> None:
     repeats, steps = (3, 2000) if quick else (7, 10000)
+    load_before = os.getloadavg()
     rows = []
     for dim in (2, 10, 50):
         single = steps_per_second(dim, None, steps, repeats)
         batched = steps_per_second(dim, 1000, steps // 20, repeats)
         rows.append([str(dim), f"{single:,.0f}", f"{batched:,.0f}", f"{batched / 100_000:.1f}"])
     text = table(["dim", "one run (steps/s)", "batch of 1000 runs (steps/s)", "batch / target 100,000"], rows)
-    text += f"\n\nMedians over {repeats} repeats; the machine is shared, so the figures are noisy."
+    text += (
+        f"\n\nMedians over {repeats} repeats; the machine is shared, so the figures are noisy (load average, "
+        f"1/5/15 min: {' '.join(f'{v:.2f}' for v in load_before)} before, "
+        f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} after). A tell draws one Gaussian row per run "
+        "(blocks of about 2^16 numbers per Generator call) and updates the directions in place."
+    )
     report.section("Ask/tell speed", "Features of MBR: extremely simple, minimal memory", None, text)
 
 
@@ -495,10 +502,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer runs and repeats")
     parser.add_argument("--out", type=Path, default=Path("results/klinokinesis"))
+    parser.add_argument("--speed", action="store_true", help="only the ask/tell speed section")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     report = Report(args.out, ["# Klinokinesis: the one-bit rule, its chain, the slides' experiments", ""])
     speed_section(report, args.quick)
+    if args.speed:
+        return
     comparison_section(report, args.quick)
     chain_section(report)
     directions_section(report, args.quick)

@@ -119,10 +119,10 @@ class RayExecutor:
     """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance."""
 
     def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
-        if address is None:
-            from kinesynth.scenario.ray_instance import prepare_environment
+        from kinesynth.scenario.ray_instance import prepare_environment
 
-            prepare_environment()
+        #: join kinesynth's local instance (else, without an address, start one for this run only)
+        self.join_local = address is None and prepare_environment()
         self.ray = import_ray()
         self.address = address
         self.cpus = cpus
@@ -131,7 +131,8 @@ class RayExecutor:
     def _connect(self) -> bool:
         """Join Ray unless this process already did; whether we did (and must disconnect at the end).
 
-        Without an address, the cluster is kinesynth's local instance (started now if none runs).
+        Without an address, the cluster is kinesynth's local instance (started now if none runs), or,
+        when this process imported Ray before it could prepare to join one, an instance of its own.
         """
         ray = self.ray
         if ray.is_initialized():
@@ -139,13 +140,16 @@ class RayExecutor:
         with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
             warnings.simplefilter("always")
             try:
-                if self.address is None:
+                options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
+                cpus = self.cpus or os.cpu_count() or 1
+                if self.join_local:
                     from kinesynth.scenario.ray_instance import join_address
 
-                    address = join_address(self.cpus or os.cpu_count() or 1)
+                    ray.init(address=join_address(cpus), **options)
+                elif self.address is None:
+                    ray.init(address="local", num_cpus=cpus, include_dashboard=False, **options)
                 else:
-                    address = self.address
-                ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+                    ray.init(address=self.address, **options)
             except KinesynthError:
                 raise
             except Exception as err:  # Ray raises bare Exception when a node does not come up in time

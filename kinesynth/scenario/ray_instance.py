@@ -126,10 +126,17 @@ def auth_mode() -> str:
     return os.environ.get(AUTH_VARIABLE) or "token"
 
 
-def prepare_environment() -> None:
-    """Set ``RAY_AUTH_MODE`` (unless set) before Ray is imported: Ray >= 2.59 protects a local instance
-    with a token (in ``~/.ray/``), and a process joins it only if the mode was set when Ray was loaded."""
+def prepare_environment() -> bool:
+    """Set ``RAY_AUTH_MODE`` (unless set) before Ray is imported; whether this process can join the instance.
+
+    Ray >= 2.59 protects a local instance with a token (in ``~/.ray/``), and a process joins it only if
+    the mode was set when Ray was loaded. When Ray was imported before without the variable, this
+    process cannot join (False), and the environment is left alone.
+    """
+    if AUTH_VARIABLE not in os.environ and "ray" in sys.modules:
+        return False
     os.environ.setdefault(AUTH_VARIABLE, auth_mode())
+    return True
 
 
 def join_address(cpus: int) -> str:
