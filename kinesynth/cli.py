@@ -355,15 +355,15 @@ def check_scenarios(args: argparse.Namespace, console: Console) -> int:
     )
 
 
+RAY_DESCRIPTION = (
+    "--executor ray without --address starts a local Ray instance on its first run and reuses it on later "
+    "runs; it stops by itself when idle. 'stop' stops it now."
+)
+
+
 def add_ray_command(subparsers: argparse._SubParsersAction) -> None:
-    ray = subparsers.add_parser(
-        "ray",
-        help="kinesynth's local Ray instance: 'stop' stops it",
-        description=(
-            "--executor ray without --address starts a local Ray instance on its first run and reuses it "
-            "on later runs; it stops by itself when idle. 'stop' stops it now."
-        ),
-    )
+    help_ = "kinesynth's local Ray instance: 'stop' stops it"
+    ray = subparsers.add_parser("ray", help=help_, description=RAY_DESCRIPTION)
     actions = ray.add_subparsers(dest="ray_action", metavar="ACTION", required=True)
     actions.add_parser("stop", help="stop kinesynth's local Ray instance").set_defaults(handler=run_ray_stop)
 

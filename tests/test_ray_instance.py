@@ -18,17 +18,11 @@ import pytest
 
 from kinesynth.scenario.ray_instance import FOLDER_VARIABLE, IDLE_VARIABLE, read_record
 
-SWEEP = """robot: isac_arm
-units: {angle: deg}
-sweep: {elbow: [20, 40]}
-steps:
-  - keyframes:
-      name: lift
-      rate_hz: 20
-      keyframes:
-        - {time: 0, posture: rest}
-        - {time: 1.0, posture: rest, set: {right_elbow: "${elbow}"}}
-"""
+SWEEP = (
+    "robot: isac_arm\nunits: {angle: deg}\nsweep: {elbow: [20, 40]}\nsteps:\n"
+    "  - keyframes: {name: lift, rate_hz: 20, keyframes: [{time: 0, posture: rest}, "
+    '{time: 1.0, posture: rest, set: {right_elbow: "${elbow}"}}]}\n'
+)
 
 
 def alive(pid: int) -> bool:

@@ -23,8 +23,10 @@ from __future__ import annotations
 import importlib
 import logging
 import os
+import threading
 import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -84,7 +86,7 @@ class LocalExecutor:
                 done(k, run_job(job, progress))
             return
         import multiprocessing
-        from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=context) as pool:
@@ -103,6 +105,20 @@ class LocalExecutor:
                 for future in futures:
                     future.cancel()
                 raise
+
+
+def in_background(function: Callable[[], str]) -> Future[str]:
+    """``function()`` run in a daemon thread; its result (or exception) in the returned future."""
+    future: Future[str] = Future()
+
+    def work() -> None:
+        try:
+            future.set_result(function())
+        except BaseException as err:
+            future.set_exception(err)
+
+    threading.Thread(target=work, name="kinesynth-ray-instance", daemon=True).start()
+    return future
 
 
 def import_ray() -> ModuleType:
@@ -127,6 +143,15 @@ class RayExecutor:
         self.address = address
         self.cpus = cpus
         self.description = f"Ray at {address}" if address else "a local Ray instance"
+        self.joining: Future[str] | None = None
+        if self.join_local and not self.ray.is_initialized():
+            # find or start the instance while the caller loads its scenarios
+            self.joining = in_background(self.join_address)
+
+    def join_address(self) -> str:
+        from kinesynth.scenario.ray_instance import join_address
+
+        return join_address(self.cpus or os.cpu_count() or 1)
 
     def _connect(self) -> bool:
         """Join Ray unless this process already did; whether we did (and must disconnect at the end).
@@ -141,12 +166,11 @@ class RayExecutor:
             warnings.simplefilter("always")
             try:
                 options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
-                cpus = self.cpus or os.cpu_count() or 1
                 if self.join_local:
-                    from kinesynth.scenario.ray_instance import join_address
-
-                    ray.init(address=join_address(cpus), **options)
+                    address = self.joining.result() if self.joining else self.join_address()
+                    ray.init(address=address, **options)
                 elif self.address is None:
+                    cpus = self.cpus or os.cpu_count() or 1
                     ray.init(address="local", num_cpus=cpus, include_dashboard=False, **options)
                 else:
                     ray.init(address=self.address, **options)

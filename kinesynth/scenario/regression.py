@@ -19,8 +19,10 @@ import contextlib
 import os
 import shutil
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -36,6 +38,8 @@ from kinesynth.scenario.layout import (
 from kinesynth.trajectory import Trajectory
 
 __all__ = ["Comparison", "compare", "compare_figures", "golden_folder", "update_goldens"]
+
+G = TypeVar("G")
 
 STATUS_OK = "ok"
 STATUS_REGRESSION = "REGRESSION"
@@ -82,35 +86,40 @@ def compare(
     stored = golden_names(folder)
     for name in names:
         traj = produced[name]
-        path = golden_file(folder, name)
         base = {"scenario": scenario, "variant": variant, "trajectory": name, "samples": traj.n_samples}
-        if not path.is_file():
-            rows.append(
-                Comparison(
-                    **base,
-                    status=STATUS_REGRESSION,
-                    detail="no golden trajectory; run check --update to add it",
-                )
+        rows.append(
+            _golden_row(
+                base,
+                golden_file(folder, name),
+                _load,
+                lambda golden, base=base, traj=traj: _compare_one(
+                    base, traj, golden, position_tol, rms_tol, time_tol
+                ),
+                "no golden trajectory; run check --update to add it",
             )
-            continue
-        try:
-            golden = _load(path)
-        except KinesynthError as err:
-            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=f"golden unreadable: {err}"))
-            continue
-        rows.append(_compare_one(base, traj, golden, position_tol, rms_tol, time_tol))
-    for name in stored:
-        if name not in names:
-            rows.append(
-                Comparison(
-                    scenario,
-                    variant,
-                    name,
-                    STATUS_REGRESSION,
-                    detail="golden trajectory no longer made by the scenario (check --update removes it)",
-                )
-            )
+        )
+    gone = "golden trajectory no longer made by the scenario (check --update removes it)"
+    rows += [
+        Comparison(scenario, variant, n, STATUS_REGRESSION, detail=gone) for n in stored if n not in names
+    ]
     return rows
+
+
+def _golden_row(
+    base: dict[str, Any],
+    path: Path,
+    load: Callable[[Path], G],
+    compare_one: Callable[[G], Comparison],
+    missing: str,
+) -> Comparison:
+    """``compare_one(golden)`` for the golden at ``path``; a regression when it is missing or unreadable."""
+    if not path.is_file():
+        return Comparison(**base, status=STATUS_REGRESSION, detail=missing)
+    try:
+        golden = load(path)
+    except KinesynthError as err:
+        return Comparison(**base, status=STATUS_REGRESSION, detail=f"golden unreadable: {err}")
+    return compare_one(golden)
 
 
 def _compare_one(
@@ -170,22 +179,23 @@ def compare_figures(
     """Compare every figure of ``produced`` with the golden figures in ``folder`` (one row per set)."""
     rows = []
     for name, figures in produced.items():
-        path = golden_figures_file(folder, name)
         base = {"scenario": scenario, "variant": variant, "trajectory": f"{name} (figures)"}
-        if not path.is_file():
-            detail = "no golden figures; run check --update to add them"
-            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=detail))
-            continue
-        try:
-            golden = load_figures(path)
-        except KinesynthError as err:
-            rows.append(Comparison(**base, status=STATUS_REGRESSION, detail=f"golden unreadable: {err}"))
-            continue
-        rows.append(_compare_figures(base, figures, golden))
-    for name in golden_figure_names(folder):
-        if name not in produced:
-            detail = "golden figures no longer made by the scenario (check --update removes them)"
-            rows.append(Comparison(scenario, variant, f"{name} (figures)", STATUS_REGRESSION, detail=detail))
+        rows.append(
+            _golden_row(
+                base,
+                golden_figures_file(folder, name),
+                load_figures,
+                lambda golden, base=base, figures=figures: _compare_figures(base, figures, golden),
+                "no golden figures; run check --update to add them",
+            )
+        )
+    gone = "golden figures no longer made by the scenario (check --update removes them)"
+    stored = golden_figure_names(folder)
+    rows += [
+        Comparison(scenario, variant, f"{n} (figures)", STATUS_REGRESSION, detail=gone)
+        for n in stored
+        if n not in produced
+    ]
     return rows
 
 
