@@ -134,7 +134,8 @@ class Klinokinesis:
 
     Every ``tell`` uses one Gaussian row ξ_t ~ N(0, I_n) per run (module docstring): an improved run
     takes normalise(d_t + η ξ_t), any other run normalise(ξ_t), which is uniform on the sphere. The rows
-    come from :class:`NormalBlocks` and the update is done in place, so a step allocates only (B,) arrays.
+    come from :class:`NormalBlocks` and ``tell`` updates the directions in place, allocating only (B,)
+    arrays. A Generator given as ``seed`` is drawn from up to one block ahead of what the rule has used.
     """
 
     def __init__(
