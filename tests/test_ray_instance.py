@@ -104,3 +104,20 @@ def test_an_idle_instance_stops_by_itself(tmp_path: Path) -> None:
         if process.poll() is None:
             process.terminate()
             process.wait(timeout=60)
+
+
+def test_a_stale_record_never_signals_another_process(tmp_path: Path) -> None:
+    """A record left behind whose process id now belongs to another program: stop leaves that alone."""
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (tmp_path / "instance.json").write_text(json.dumps({"address": "127.0.0.1:1", "pid": other.pid}))
+        env = {**os.environ, FOLDER_VARIABLE: str(tmp_path)}
+        stop = subprocess.run(
+            [sys.executable, "-m", "kinesynth.cli", "ray", "stop"], env=env, capture_output=True, text=True
+        )
+        assert stop.returncode == 0 and "no local Ray instance" in stop.stdout
+        assert other.poll() is None, "the other program still runs"
+        assert read_record(tmp_path) is None, "the stale record is removed"
+    finally:
+        other.kill()
+        other.wait()

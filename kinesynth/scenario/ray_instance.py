@@ -61,6 +61,7 @@ IDLE_SECONDS = 900.0
 START_TIMEOUT = 180.0
 #: seconds ``stop`` waits for the instance's process to end
 STOP_TIMEOUT = 60.0
+MODULE = "kinesynth.scenario.ray_instance"  #: the instance's process runs this module
 RECORD = "instance.json"
 LOG = "instance.log"
 LOCK = "instance.lock"
@@ -111,6 +112,19 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _is_instance(pid: int) -> bool:
+    """Whether process ``pid`` runs and is a kinesynth Ray instance (a record may outlive its process,
+    and its process id be reused by another program, which must never be signalled)."""
+    if not _alive(pid):
+        return False
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        listing = subprocess.run(["ps", "-o", "command=", "-p", str(pid)], capture_output=True, text=True)
+        command = listing.stdout
+    return MODULE in command
+
+
 @contextlib.contextmanager
 def _locked(folder: Path) -> Iterator[None]:
     with open(folder / LOCK, "a", encoding="utf-8") as handle:
@@ -148,7 +162,7 @@ def join_address(cpus: int) -> str:
     wanted = identity(cpus)
     with _locked(folder):
         record = read_record(folder)
-        if record is not None and _alive(int(record["pid"])):
+        if record is not None and _is_instance(int(record["pid"])):
             if all(record.get(key) == value for key, value in wanted.items()):
                 os.utime(folder / RECORD)  # a run joined: the idle clock restarts
                 return str(record["address"])
@@ -158,7 +172,7 @@ def join_address(cpus: int) -> str:
 
 
 def _start(folder: Path, cpus: int) -> str:
-    command = [sys.executable, "-m", "kinesynth.scenario.ray_instance", "--cpus", str(cpus)]
+    command = [sys.executable, "-m", MODULE, "--cpus", str(cpus)]
     # Ray >= 2.59 protects a local instance with a token; the runs that join it must use it too
     environment = {**os.environ, FOLDER_VARIABLE: str(folder), AUTH_VARIABLE: auth_mode()}
     with open(folder / LOG, "ab") as log:
@@ -210,7 +224,7 @@ def stop() -> bool:
     folder = record_folder()
     with _locked(folder):
         record = read_record(folder)
-        if record is None or not _alive(int(record["pid"])):
+        if record is None or not _is_instance(int(record["pid"])):
             (folder / RECORD).unlink(missing_ok=True)
             return False
         if not _terminate(folder, int(record["pid"])):
