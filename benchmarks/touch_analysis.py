@@ -23,9 +23,11 @@ Writes ``report.md`` and PNG plots into ``--out`` (default ``results/touch_analy
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 import warnings
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -35,6 +37,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
 from sklearn.manifold import MDS
+from threadpoolctl import threadpool_limits
 
 import kinesynth as ks
 from kinesynth.synthesis.touch import motion_primitives
@@ -301,12 +304,10 @@ def teacher_map(robot: ks.Robot, conventions: dict, units: np.ndarray, out: Path
     return [text], "teachers_mds.png"
 
 
-def classifier_figures(robot: ks.Robot, count: int, repeats: int) -> list[str]:
-    stream = mixed_stream(robot, count, seed=SEED)
+def accuracy(robot: ks.Robot, stream: list) -> tuple[float, float, int]:
+    """Precision and recall of the user presses over ``stream``, and the number of user presses."""
     base_model = ks.TouchClassifier(robot)
     true_positive = false_positive = false_negative = 0
-    times, unit = [], []
-    geometry_data = pin.GeometryData(robot.collision_model)
     for reading in stream:
         model = base_model.with_environment(
             reading.scene.floor_height if reading.kind == "resting" else None, reading.scene.boxes
@@ -318,26 +319,76 @@ def classifier_figures(robot: ks.Robot, count: int, repeats: int) -> list[str]:
         true_positive += int(np.sum(user & truth))
         false_positive += int(np.sum(user & ~truth))
         false_negative += int(np.sum(~user & truth))
+    users = true_positive + false_negative
+    return true_positive / max(true_positive + false_positive, 1), true_positive / max(users, 1), users
+
+
+def latencies(robot: ks.Robot, stream: list, repeats: int) -> dict[str, float]:
+    """Median CPU times (ms) over the readings × ``repeats``, interleaved: the classifier on a new posture
+    (each repeat moves the measured posture by 1e-9 rad, as a new encoder reading would, so that no
+    placement is reused), on the same posture again (the per-posture cache), with every sensor pressed
+    (the worst case), and one all-pairs narrow phase of talos (``pin.computeDistances`` over every active
+    pair) at the reading's posture."""
+    model = ks.TouchClassifier(robot)
+    geometry_data = pin.GeometryData(robot.collision_model)
+    everything = np.ones(len(robot.skin))
+    times: dict[str, list[float]] = {"new posture": [], "same posture": [], "every sensor": [], "narrow": []}
+    step = 0
+    for reading in stream:
+        model = model.with_environment(
+            reading.scene.floor_height if reading.kind == "resting" else None, reading.scene.boxes
+        )
         configuration = robot.to_configuration(reading.posture, reading.base_pose)
         for _ in range(repeats):
-            start = time.perf_counter()
-            model.classify(reading.touch, reading.measured, reading.base_pose)
-            middle = time.perf_counter()
-            pin.computeDistances(robot.model, robot.data, robot.collision_model, geometry_data, configuration)
-            times.append(middle - start)
-            unit.append(time.perf_counter() - middle)
+            step += 1
+            fresh = reading.measured + 1e-9 * step
+            calls = {
+                "new posture": partial(model.classify, reading.touch, fresh, reading.base_pose),
+                "same posture": partial(model.classify, reading.touch, fresh, reading.base_pose),
+                "every sensor": partial(model.classify, everything, fresh + 1e-9, reading.base_pose),
+                "narrow": partial(
+                    pin.computeDistances,
+                    robot.model,
+                    robot.data,
+                    robot.collision_model,
+                    geometry_data,
+                    configuration,
+                ),
+            }
+            for name, call in calls.items():
+                start = time.process_time()
+                call()
+                times[name].append(time.process_time() - start)
     robot.invalidate_kinematics()
-    precision = true_positive / max(true_positive + false_positive, 1)
-    recall = true_positive / max(true_positive + false_negative, 1)
-    latency = 1e3 * statistics.median(times)
+    return {name: 1e3 * statistics.median(values) for name, values in times.items()}
+
+
+def classifier_figures(robot: ks.Robot, count: int, repeats: int) -> list[str]:
+    stream = mixed_stream(robot, count, seed=SEED)
+    precision, recall, users = accuracy(robot, stream)
+    with threadpool_limits(1, user_api="blas"):
+        ms = latencies(robot, stream, repeats)
+    narrow = ms["narrow"]
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     return [
         f"Mixed streams ({count} readings of talos standing, touching itself, lying or sitting on the floor, "
         f"leaning on a table; 1-3 user presses in 70 % of them; encoder noise 0.002 rad): precision "
-        f"{precision:.3f}, recall {recall:.3f} on user presses ({true_positive + false_negative} user presses; "
-        "target ≥ 0.95 each).",
-        f"Latency per skin reading (all {len(robot.skin)} sensors): median {latency:.3f} ms, "
-        f"{latency / (1e3 * statistics.median(unit)):.2f} of one all-pairs narrow phase of talos measured "
-        f"alongside ({1e3 * statistics.median(unit):.2f} ms; target < 0.5 ms).",
+        f"{precision:.3f}, recall {recall:.3f} on user presses ({users} user presses; target ≥ 0.95 each).",
+        "",
+        f"Latency per skin reading (all {len(robot.skin)} sensors read; evidence computed for the pressed "
+        f"ones), median CPU time over {count} readings × {repeats} repeats, interleaved with one all-pairs "
+        f"narrow phase of talos ({len(robot.collision_pairs)} pairs) at the reading's posture; load average "
+        f"{load} on 2 cores:",
+        "",
+        "| classify | CPU time (ms) | / narrow phase |",
+        "|---|---:|---:|",
+        *(
+            f"| {name} | {ms[name]:.3f} | {ms[name] / narrow:.3f} |"
+            for name in ("new posture", "same posture", "every sensor")
+        ),
+        f"| one all-pairs narrow phase | {narrow:.3f} | 1 |",
+        "",
+        "Target: under 0.5 ms a reading.",
     ]
 
 

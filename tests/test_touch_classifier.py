@@ -208,3 +208,68 @@ def test_bad_classifier_input_is_named(talos: ks.Robot, classifier: TouchClassif
             TouchInterpreter(talos, "passive"),
             classifier="yes",
         )
+
+
+def test_body_pose_matches_the_joint_placements_and_is_cached(talos: ks.Robot) -> None:
+    body = BodyKinematics(
+        talos, marks=(np.array([talos.model.getJointId("arm_left_4_joint")]), np.ones((1, 3)))
+    )
+    rng = np.random.default_rng(5)
+    q = rng.uniform(talos.lower, talos.upper)
+    base = np.concatenate([[0.3, 0.1, 0.7], pin.Quaternion(pin.rpy.rpyToMatrix(-0.2, 0.5, 0.3)).coeffs()])
+    pose = body.pose(q, base)
+    world = body.joints(q, base)
+    points, normals = body.skin(world)
+    placements = body.shapes(world)
+    np.testing.assert_allclose(pose.points, points, atol=1e-12)
+    np.testing.assert_allclose(pose.normals, normals, atol=1e-12)
+    np.testing.assert_allclose(pose.centers, placements[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(pose.rotations, placements[:, :3, :3], atol=1e-12)
+    mark = talos.update_kinematics(q, base).oMi[talos.model.getJointId("arm_left_4_joint")].act(np.ones(3))
+    np.testing.assert_allclose(pose.marks[0], mark, atol=1e-12)
+    assert body.pose(q.copy(), base.copy()) is pose
+    assert body.pose(q + 1e-9, base) is not pose
+
+
+def test_broad_phase_keeps_every_pair_within_the_cutoff(talos: ks.Robot, classifier: TouchClassifier) -> None:
+    pairs, rng = classifier.pairs, np.random.default_rng(7)
+    cutoff = 0.05
+    for _ in range(20):
+        pose = classifier.body.pose(rng.uniform(talos.lower, talos.upper), None)
+        offsets = pose.points[pairs.sensors] - pose.centers[pairs.shapes]
+        truth = set(np.flatnonzero(np.linalg.norm(offsets, axis=1) - pairs.shape_radii <= cutoff).tolist())
+        rows, found = pairs.near(pose.marks, pose.points, pose.centers, cutoff)
+        assert set(rows.tolist()) == truth
+        np.testing.assert_allclose(found, offsets[rows])
+        some = rng.choice(len(talos.skin), 3, replace=False)
+        rows, _ = pairs.near(pose.marks, pose.points, pose.centers, cutoff, some)
+        assert set(rows.tolist()) == {r for r in truth if pairs.sensors[r] in some}
+
+
+def test_coarse_bound_is_below_the_signed_distance() -> None:
+    shapes = [coal.Box(0.2, 0.1, 0.4), coal.Sphere(0.05), coal.Capsule(0.04, 0.3), coal.Cylinder(0.05, 0.2)]
+    shapes.append(ks.load_robot("ur5").collision_model.geometryObjects[2].geometry)
+    distances = ShapeSet(shapes)
+    rng = np.random.default_rng(1)
+    for g in range(len(shapes)):
+        local = rng.uniform(-0.4, 0.4, (200, 3))
+        index = np.full(200, g)
+        bound, exact = distances.bound(index, local), distances.signed(index, local)
+        assert np.all(bound <= exact + 1e-12)
+        assert np.any(bound > exact - 1e-3)  # the bound is tight somewhere (over a face)
+
+
+def test_classify_computes_the_evidence_of_the_pressed_sensors(
+    talos: ks.Robot, classifier: TouchClassifier
+) -> None:
+    q, base = sitting(talos)
+    touch = press(talos, [0, 5, 40, 88])
+    causes = classifier.classify(touch, q, base)
+    self_gap, environment_gap = classifier.gaps(q, base)
+    pressed = causes.pressed
+    np.testing.assert_array_equal(causes.self_gap[pressed], self_gap[pressed])
+    np.testing.assert_array_equal(causes.environment_gap[pressed], environment_gap[pressed])
+    assert np.isnan(causes.self_gap[~pressed]).all()
+    fresh = TouchClassifier(talos).gaps(q, base)  # a classifier without a cache gives the same gaps
+    np.testing.assert_array_equal(fresh[0], self_gap)
+    np.testing.assert_array_equal(fresh[1], environment_gap)

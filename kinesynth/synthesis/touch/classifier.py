@@ -46,14 +46,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.distance import cdist
+from scipy.spatial import ConvexHull
 
 from kinesynth.errors import InvalidInputError
-from kinesynth.robots.collision import shape_points
+from kinesynth.robots.collision import bounding_radius, shape_points
 from kinesynth.robots.model import Robot
-from kinesynth.synthesis.touch.body import BodyKinematics
+from kinesynth.synthesis.touch.body import BodyKinematics, BodyPose
 from kinesynth.synthesis.touch.data import check_touch, require_skin
-from kinesynth.synthesis.touch.proximity import POLYHEDRON, ROUND, ShapeSet, box_distance, box_gap
+from kinesynth.synthesis.touch.pairs import SensorShapePairs
+from kinesynth.synthesis.touch.proximity import POLYHEDRON, ROUND, ShapeSet, box_distance
 from kinesynth.validation import (
     FloatArray,
     check_array,
@@ -69,7 +70,6 @@ CAUSES = ("self", "environment", "user")
 SELF, ENVIRONMENT, USER = range(3)
 #: Beyond δ + ``FAR_WIDTHS`` w a contact's likelihood is below e^-8 ≈ 3e-4: such shapes are skipped.
 FAR_WIDTHS = 8.0
-UP = np.array([0.0, 0.0, 1.0])
 #: Points sampled on each rim of a cylinder of the feet (its lowest point lies on a rim).
 RIM_POINTS = 64
 
@@ -77,9 +77,11 @@ RIM_POINTS = 64
 @dataclass(frozen=True)
 class TouchCauses:
     """The cause of each sensor's press: ``probabilities`` (S, 3) over ``causes`` = (self, environment,
-    user) for the ``pressed`` sensors (rows of zeros elsewhere); the evidence behind it: ``self_gap`` and
+    user) for the ``pressed`` sensors (rows of zeros elsewhere); the evidence behind it, for the pressed
+    sensors (NaN for the others; ``TouchClassifier.gaps`` gives every sensor's): ``self_gap`` and
     ``environment_gap`` (S,), the distances (m) from each sensor to the nearest other link that may touch
-    it and to the nearest environment surface (inf when none is near)."""
+    it and to the nearest environment surface. A self gap beyond the classifier's cutoff δ + 8w is a lower
+    bound of the distance (inf when no link is within the bounding balls)."""
 
     causes: tuple[str, str, str]
     probabilities: FloatArray
@@ -151,9 +153,8 @@ class TouchClassifier:
         self.width = check_positive(width, "width", unit="m")
         self.user_prior = check_positive(user_prior, "user_prior")
         self.threshold = check_real(threshold, "threshold", minimum=0.0, maximum=1.0, include_maximum=False)
-        self.body = BodyKinematics(robot)
         self.shapes = ShapeSet([o.geometry for o in robot.collision_model.geometryObjects])
-        self._candidates(robot)
+        self.body = BodyKinematics(robot, marks=self._candidates(robot))
         self._soles(robot)
 
     def with_environment(
@@ -171,82 +172,116 @@ class TouchClassifier:
         floor = "under the soles" if self.floor_height is None else f"{self.floor_height:g} m"
         return f"TouchClassifier({self.robot.name!r}, floor {floor}, {len(self.boxes)} boxes)"
 
-    def _candidates(self, robot: Robot) -> None:
-        """``may_touch`` (S, G): whether sensor s and shape h form an active collision pair (the sensor's
-        shape and h), and each shape's bounding radius about its origin."""
+    def _candidates(self, robot: Robot) -> tuple[np.ndarray, FloatArray]:
+        """The broad phase over (sensor, shape) pairs (``pairs``, ``kinesynth.synthesis.touch.pairs``): the
+        active collision pairs of the sensor's shape and another, with each shape's bounding radius about
+        its origin; returns the marks (joint ids, points in the joints' frames) of its sensor groups."""
         shape_partners = np.zeros((len(self.shapes), len(self.shapes)), dtype=bool)
         for pair in robot.collision_model.collisionPairs:
             shape_partners[pair.first, pair.second] = shape_partners[pair.second, pair.first] = True
-        self.may_touch = shape_partners[robot.skin.geometry_ids]
-        self.radii = np.linalg.norm(self.shapes.half_extents, axis=1)
+        skin_body = BodyKinematics(robot)
+        radii = np.array([bounding_radius(o.geometry) for o in robot.collision_model.geometryObjects])
+        self.pairs = SensorShapePairs(
+            shape_partners[robot.skin.geometry_ids],
+            skin_body.sensor_rows,
+            skin_body.sensor_points[:, :, 0],
+            radii,
+        )
+        return skin_body.joint_ids[self.pairs.group_rows], self.pairs.group_centers
 
     def _soles(self, robot: Robot) -> None:
-        """Points of the shapes of the feet, in their shape's frame, that include their lowest points in any
-        orientation, with the radius to subtract below each: a polyhedron's vertices; the axis ends of a
-        sphere or capsule; the rims of a cylinder (sampled)."""
+        """Points of the shapes of the feet that include their lowest points in any orientation, with the
+        radius to subtract below each (``sole_radii``): a polyhedron's hull vertices; the axis ends of a
+        sphere or capsule; the rims of a cylinder (sampled). Kept as columns [p; 1] (4, M) in their joints'
+        frames, so that their heights are one product with the z rows of those joints' placements."""
         joints = {robot.model.frames[robot.frame_id(f)].parentJoint for f in robot.feet}
-        objects = list(robot.collision_model.geometryObjects)
-        shapes, points, radii = [], [], []
-        for g, obj in enumerate(objects):
+        owners, points, radii = [], [], []
+        for g, obj in enumerate(robot.collision_model.geometryObjects):
             if obj.parentJoint not in joints:
                 continue
             kind, r, h = self.shapes.kinds[g], self.shapes.radius[g], self.shapes.half_length[g]
             if kind == POLYHEDRON:
                 cloud, radius = shape_points(obj.geometry), 0.0
+                cloud = cloud[ConvexHull(cloud).vertices]
             elif kind == ROUND:
                 cloud, radius = np.array([[0.0, 0.0, -h], [0.0, 0.0, h]]), r
             else:
                 angle = np.linspace(0.0, 2.0 * np.pi, RIM_POINTS, endpoint=False)
                 rim = r * np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], 1)
                 cloud, radius = np.vstack([rim + np.array([0.0, 0.0, s * h]) for s in (-1.0, 1.0)]), 0.0
-            shapes += [g] * len(cloud)
-            points.append(cloud)
+            owners += [obj.parentJoint] * len(cloud)
+            points.append(cloud @ obj.placement.rotation.T + obj.placement.translation)
             radii += [radius] * len(cloud)
-        self.sole_shapes = np.array(shapes, dtype=int)
-        self.sole_points = np.vstack(points) if points else np.zeros((0, 3))
         self.sole_radii = np.array(radii)
+        rows = np.searchsorted(self.body.joint_ids, np.array(owners, dtype=int))
+        self.sole_rows, owner = np.unique(rows, return_inverse=True)
+        cloud = np.vstack(points) if points else np.zeros((0, 3))
+        self.sole_columns = np.vstack([cloud.T, np.ones(len(cloud))])
+        self.sole_entries = owner * len(cloud) + np.arange(len(cloud))
 
     # ------------------------------------------------------------------------------------ evidence
     def likelihood(self, gap: FloatArray) -> FloatArray:
         """L(d) of the module docstring."""
         return 0.5 * (1.0 - np.tanh(0.5 * (gap - self.contact_distance) / self.width))
 
-    def self_gaps(self, points: FloatArray, placements: FloatArray) -> FloatArray:
-        """d_self (S,): the signed distance from each sensor point to the nearest shape that may touch it.
+    def self_gaps(self, pose: BodyPose, sensors: np.ndarray | None = None) -> FloatArray:
+        """d_self of ``sensors`` (indices; default every sensor): the signed distance from each sensor point
+        to the nearest shape that may touch it, at the body ``pose``. Kept in the pose's memo (it does not
+        depend on the environment), so that a sensor's gap is computed once per posture.
 
-        Shapes whose bounding sphere, then whose box, is farther than δ + ``FAR_WIDTHS`` w from the point
-        (where L < 3e-4) are skipped; the others get their signed distance."""
-        gaps = np.full(len(points), np.inf)
+        Every (sensor, shape) pair is bounded first, all pairs at once: by bounding balls of the sensor's
+        group and of the shape, then of the sensor point and the shape (``SensorShapePairs``), then by a
+        polyhedron around the shape in its own frame (``ShapeSet.bound``: a coarse subset of a hull's
+        planes, a round shape's box). Pairs whose bound
+        is beyond δ + ``FAR_WIDTHS`` w (where L < 3e-4) get no exact distance: a sensor's gap is exact
+        where it is below that cutoff, and else a lower bound of it, or inf when no shape is within the
+        bounds."""
+        key = ("self_gaps", self.contact_distance, self.width)
+        known = pose.memo.get(key)
+        if known is None:
+            known = pose.memo[key] = np.full(len(pose.points), np.nan)
+        wanted = np.arange(len(known)) if sensors is None else sensors
+        missing = wanted.take(np.flatnonzero(np.isnan(known.take(wanted))))
+        if len(missing):
+            known[missing] = np.inf
+            self._exact_gaps(pose, None if len(missing) == len(known) else missing, known)
+        return known.take(wanted)
+
+    def _exact_gaps(self, pose: BodyPose, sensors: np.ndarray | None, gaps: FloatArray) -> None:
+        """Lower ``gaps`` (S,) to the distances of the pairs of ``sensors`` (all: None) that pass the
+        bounds (``self_gaps``)."""
         cutoff = self.contact_distance + FAR_WIDTHS * self.width
-        reach = cdist(points, placements[:, :3, 3]) - self.radii
-        sensors, shapes = np.nonzero(self.may_touch & (reach < cutoff))
-        frames = placements[shapes]
-        local = np.einsum("cji,cj->ci", frames[:, :3, :3], points[sensors] - frames[:, :3, 3])
-        near = box_gap(local, self.shapes.half_extents[shapes]) < cutoff
-        if near.any():
-            np.minimum.at(gaps, sensors[near], self.shapes.signed(shapes[near], local[near], cutoff))
-        return gaps
+        pairs = self.pairs
+        rows, offsets = pairs.near(pose.marks, pose.points, pose.centers, cutoff, sensors)
+        if not len(rows):
+            return
+        owners, shapes = pairs.sensors.take(rows), pairs.shapes.take(rows)
+        local = pose.to_shape_frames(shapes, offsets)
+        near = np.flatnonzero(self.shapes.bound(shapes, local) < cutoff)
+        if len(near):
+            distances = self.shapes.signed(shapes.take(near), local.take(near, axis=0))
+            np.minimum.at(gaps, owners.take(near), distances)
 
-    def floor(self, placements: FloatArray) -> float | None:
-        """The floor's height: ``floor_height``, or the lowest sole point at these placements."""
-        if self.floor_height is not None or not len(self.sole_shapes):
+    def floor(self, pose: BodyPose) -> float | None:
+        """The floor's height: ``floor_height``, or the lowest sole point at this pose."""
+        if self.floor_height is not None or not len(self.sole_radii):
             return self.floor_height
-        frames = placements[self.sole_shapes]
-        heights = np.einsum("pi,pi->p", frames[:, 2, :3], self.sole_points) + frames[:, 2, 3]
+        heights = (pose.joints[self.sole_rows, 2, :] @ self.sole_columns).ravel().take(self.sole_entries)
         return float((heights - self.sole_radii).min())
 
-    def environment(
-        self, points: FloatArray, normals: FloatArray, placements: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """ℓ_env (S,) and the gap (S,) to the nearest environment surface."""
+    def environment(self, pose: BodyPose, sensors: np.ndarray | None = None) -> tuple[FloatArray, FloatArray]:
+        """ℓ_env and the gap to the nearest environment surface of ``sensors`` (indices; default all)."""
+        points, normals = pose.points, pose.normals
+        if sensors is not None:
+            points, normals = points.take(sensors, axis=0), normals.take(sensors, axis=0)
         likelihood = np.zeros(len(points))
         gap = np.full(len(points), np.inf)
-        height = self.floor(placements)
-        surfaces = []
+        height = self.floor(pose)
         if height is not None:
-            surfaces.append((points[:, 2] - height, np.broadcast_to(UP, points.shape)))
-        surfaces += [box_distance(points, center, extents) for center, extents in self.boxes]
-        for distance, surface_normal in surfaces:
+            gap = points[:, 2] - height
+            likelihood = self.likelihood(gap) * (0.5 * (1.0 - normals[:, 2]))  # φ with N = e_z
+        for center, extents in self.boxes:
+            distance, surface_normal = box_distance(points, center, extents)
             facing = 0.5 * (1.0 - np.einsum("si,si->s", normals, surface_normal))
             likelihood = np.maximum(likelihood, self.likelihood(distance) * facing)
             gap = np.minimum(gap, distance)
@@ -258,25 +293,43 @@ class TouchClassifier:
     ) -> TouchCauses:
         """The causes of the presses of ``touch`` (S,) at ``posture`` (n,) and ``base_pose`` (floating base;
         default ``robot.base_pose``)."""
+        touch = check_touch(self.robot, touch)
+        q, base_pose = self._context(posture, base_pose)
+        return self.classify_checked(touch, q, base_pose)
+
+    def gaps(self, posture: ArrayLike, base_pose: ArrayLike | None = None) -> tuple[FloatArray, FloatArray]:
+        """(self gap, environment gap) (S,) of every sensor at ``posture`` and ``base_pose`` (``classify``
+        computes them for the pressed sensors only)."""
+        q, base_pose = self._context(posture, base_pose)
+        pose = self.body.pose(q, base_pose)
+        return self.self_gaps(pose), self.environment(pose)[1]
+
+    def _context(
+        self, posture: ArrayLike, base_pose: ArrayLike | None
+    ) -> tuple[FloatArray, FloatArray | None]:
         robot = self.robot
-        touch = check_touch(robot, touch)
         q = check_posture(posture, robot.joint_names, "posture", robot.name)
         if base_pose is not None:
             if not robot.has_floating_base:
                 raise InvalidInputError(f"robot {robot.name!r} has a fixed base; base_pose must be None")
             base_pose = check_base_pose(base_pose)
-        return self.classify_checked(touch, q, base_pose)
+        return q, base_pose
 
     def classify_checked(self, touch: FloatArray, q: FloatArray, base_pose: FloatArray | None) -> TouchCauses:
-        """``classify`` for inputs already checked."""
-        world = self.body.joints(q, base_pose)
-        points, normals = self.body.skin(world)
-        placements = self.body.shapes(world)
-        self_gap = self.self_gaps(points, placements)
-        env_likelihood, env_gap = self.environment(points, normals, placements)
-        weights = np.stack(
-            [self.likelihood(self_gap), env_likelihood, np.full(len(touch), self.user_prior)], 1
-        )
+        """``classify`` for inputs already checked. The evidence is computed for the pressed sensors only:
+        the others get a row of zeros whatever their gaps (NaN in ``self_gap`` and ``environment_gap``)."""
         pressed = touch > self.threshold
-        probabilities = np.where(pressed[:, None], weights / weights.sum(axis=1, keepdims=True), 0.0)
+        sensors = np.flatnonzero(pressed)
+        count = len(touch)
+        probabilities = np.zeros((count, 3))
+        self_gap, env_gap = np.full(count, np.nan), np.full(count, np.nan)
+        if len(sensors):
+            pose = self.body.pose(q, base_pose)
+            self_gap[sensors] = self.self_gaps(pose, sensors)
+            env_likelihood, env_gap[sensors] = self.environment(pose, sensors)
+            weights = np.empty((len(sensors), 3))
+            weights[:, SELF] = self.likelihood(self_gap[sensors])
+            weights[:, ENVIRONMENT] = env_likelihood
+            weights[:, USER] = self.user_prior
+            probabilities[sensors] = weights / weights.sum(axis=1, keepdims=True)
         return TouchCauses(CAUSES, probabilities, pressed, self_gap, env_gap)

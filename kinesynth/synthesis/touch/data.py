@@ -88,6 +88,8 @@ def shape_error(robot: Robot, name: str, shape: tuple[int, ...], ndim: int, coun
 
 def check_sensor_values(robot: Robot, array: FloatArray, name: str) -> FloatArray:
     """``array`` (S,) or (E, S) if every value is a number in [0, 1]; the error names the sensor and link."""
+    if array.size and array.min() >= 0.0 and array.max() <= 1.0:  # a NaN fails both comparisons
+        return array
     bad = np.argwhere(~np.isfinite(array) | (array < 0.0) | (array > 1.0))
     if bad.size:
         index = tuple(int(i) for i in bad[0])

@@ -11,8 +11,10 @@ A point x in a shape's own frame is at signed distance (negative inside)
 - cylinder (axis z):  with ρ = √(x² + y²) − r and ζ = |z| − h, ‖(max(ρ, 0), max(ζ, 0))‖ outside and
   max(ρ, ζ) inside (exact).
 
-Every shape also has the half extents of its box in its own frame, a cheap lower bound of the distance
-(the shape lies inside the box) used to skip far points: ‖max(|x| − e, 0)‖.
+Every shape also has a coarse polyhedron that contains it: ``COARSE_PLANES`` of a hull's facet planes
+(spread out), or the faces of a round shape's box (half extents e in its own frame). The maximum over its
+planes is a lower bound of the signed distance above (fewer planes, a larger polyhedron), one product for
+any mix of shapes, used to skip far points (``ShapeSet.bound``).
 
 The environment: a floor plane z = h (distance z − h, surface normal e_z) and boxes with centre c and half
 extents e (signed distance as above, with the outward normal of the nearest face or corner).
@@ -27,18 +29,12 @@ from scipy.spatial import ConvexHull
 from kinesynth.robots.collision import shape_points
 from kinesynth.validation import FloatArray
 
-__all__ = ["CYLINDER", "POLYHEDRON", "ROUND", "ShapeSet", "box_distance", "box_gap", "polyhedron_planes"]
+__all__ = ["CYLINDER", "POLYHEDRON", "ROUND", "ShapeSet", "box_distance", "box_planes", "polyhedron_planes"]
 
 #: Hull facets whose planes agree to this (unit normal and offset, m) are one plane.
 PLANE_ROUNDING = 9
 #: Planes of the coarse polyhedron of each hull (a subset of its facets: it contains the hull).
 COARSE_PLANES = 48
-
-
-def box_gap(local: FloatArray, half_extents: FloatArray) -> FloatArray:
-    """Euclidean distance from points (m, 3) to the box |y| ≤ e (0 inside): a lower bound for any shape
-    inside the box."""
-    return np.linalg.norm(np.maximum(np.abs(local) - half_extents, 0.0), axis=-1)
 
 
 def box_distance(
@@ -69,6 +65,12 @@ def polyhedron_planes(geometry: coal.CollisionGeometry) -> FloatArray:
     return np.unique(np.round(ConvexHull(shape_points(geometry)).equations, PLANE_ROUNDING), axis=0)
 
 
+def box_planes(half_extents: FloatArray) -> FloatArray:
+    """The six face planes (6, 4) [Aₖ, bₖ] of the box |y| ≤ e, A y + b ≤ 0 inside."""
+    normals = np.vstack([np.eye(3), -np.eye(3)])
+    return np.hstack([normals, -np.tile(half_extents, 2)[:, None]])
+
+
 def coarse_planes(planes: FloatArray, count: int = COARSE_PLANES) -> FloatArray:
     """``count`` of a polyhedron's planes (k, 4) whose normals are spread out (greedy farthest-point
     selection from the first), repeated to ``count`` rows when it has fewer; an empty set stays open
@@ -86,7 +88,8 @@ def coarse_planes(planes: FloatArray, count: int = COARSE_PLANES) -> FloatArray:
 class ShapeSet:
     """Signed distances of points to a list of coal shapes (module docstring), for many (shape, point)
     rows in a fixed number of NumPy calls: ``kinds``, ``half_extents`` (G, 3) of their boxes,
-    ``radius`` and ``half_length`` (G,) of round shapes, the polyhedra's planes concatenated."""
+    ``radius`` and ``half_length`` (G,) of round shapes, each polyhedron's planes (``plane_blocks``) and a
+    coarse subset of them (``coarse`` (G, COARSE_PLANES, 4))."""
 
     def __init__(self, geometries: list[coal.CollisionGeometry]) -> None:
         count = len(geometries)
@@ -106,49 +109,52 @@ class ShapeSet:
             else:
                 self.half_extents[g] = np.abs(shape_points(geometry)).max(axis=0)
                 planes.append(polyhedron_planes(geometry))
-        self.plane_counts = np.array([len(p) for p in planes], dtype=int)
-        self.plane_starts = np.cumsum(self.plane_counts) - self.plane_counts
-        self.planes = np.vstack(planes)
-        self.coarse = np.array([coarse_planes(p) for p in planes])
+        #: Each polyhedron's planes as (normals (3, k), offsets (k,)), for one product per polyhedron.
+        self.plane_blocks = [(np.ascontiguousarray(p[:, :3].T), p[:, 3].copy()) for p in planes]
+        self.coarse = np.array(
+            [
+                coarse_planes(p if len(p) else box_planes(e))
+                for p, e in zip(planes, self.half_extents, strict=True)
+            ]
+        )
 
     def __len__(self) -> int:
         return len(self.kinds)
 
-    def signed(self, shapes: np.ndarray, local: FloatArray, cutoff: float = np.inf) -> FloatArray:
-        """Signed distances (m,) of points ``local`` (m, 3), each in the frame of its shape ``shapes`` (m,).
-        Polyhedron rows at least ``cutoff`` away may get a lower bound (still ≥ ``cutoff``) instead."""
-        out = np.empty(len(shapes))
-        kinds = self.kinds[shapes]
-        rows = np.flatnonzero(kinds == POLYHEDRON)
-        if len(rows):
-            out[rows] = self.polyhedra(shapes[rows], local[rows], cutoff)
-        for kind, function in ((ROUND, self.rounds), (CYLINDER, self.cylinders)):
-            rows = np.flatnonzero(kinds == kind)
-            if len(rows):
-                out[rows] = function(shapes[rows], local[rows])
-        return out
+    def bound(self, shapes: np.ndarray, local: FloatArray) -> FloatArray:
+        """A lower bound (m,) of the signed distance of points ``local`` (m, 3), each in the frame of its
+        shape ``shapes`` (m,), in one product: maxₖ (Aₖ x + bₖ) over the ``coarse`` planes of each shape (a
+        subset of a polyhedron's facets, or the faces of a round shape's box: a polyhedron that contains
+        the shape)."""
+        coarse = self.coarse.take(shapes, axis=0)
+        return ((coarse[:, :, :3] @ local[:, :, None])[:, :, 0] + coarse[:, :, 3]).max(axis=1)
 
-    def polyhedra(self, shapes: np.ndarray, local: FloatArray, cutoff: float = np.inf) -> FloatArray:
-        """maxₖ (Aₖ x + bₖ) of each row over its own polyhedron's planes. First over the coarse subset of
-        each polyhedron's planes (a lower bound: its polyhedron contains the hull); rows whose bound is
-        below ``cutoff`` then get the maximum over every plane (a segmented maximum)."""
-        coarse = self.coarse[shapes]
-        out = (np.einsum("mkj,mj->mk", coarse[:, :, :3], local) + coarse[:, :, 3]).max(axis=1)
-        near = np.flatnonzero(out < cutoff)
-        if len(near):
-            out[near] = self.all_planes(shapes[near], local[near])
+    def signed(self, shapes: np.ndarray, local: FloatArray) -> FloatArray:
+        """Signed distances (m,) of points ``local`` (m, 3), each in the frame of its shape ``shapes`` (m,)
+        (module docstring)."""
+        out = np.empty(len(shapes))
+        kinds = self.kinds.take(shapes)
+        for kind, function in (
+            (POLYHEDRON, self.all_planes),
+            (ROUND, self.rounds),
+            (CYLINDER, self.cylinders),
+        ):
+            rows = np.flatnonzero(kinds == kind)
+            if len(rows) == len(shapes):
+                return function(shapes, local)
+            if len(rows):
+                out[rows] = function(shapes.take(rows), local.take(rows, axis=0))
         return out
 
     def all_planes(self, shapes: np.ndarray, local: FloatArray) -> FloatArray:
-        """maxₖ (Aₖ x + bₖ) of each row over every plane of its polyhedron (segmented maximum)."""
-        counts = self.plane_counts[shapes]
-        ends = np.cumsum(counts)
-        starts = ends - counts
-        owner = np.repeat(np.arange(len(shapes)), counts)
-        plane = np.arange(ends[-1]) + np.repeat(self.plane_starts[shapes] - starts, counts)
-        rows = self.planes[plane]
-        values = np.einsum("ij,ij->i", rows[:, :3], local[owner]) + rows[:, 3]
-        return np.maximum.reduceat(values, starts)
+        """maxₖ (Aₖ x + bₖ) of each row over every plane of its polyhedron: one matrix product for the
+        rows of each polyhedron (the rows of a reading fall on a few shapes)."""
+        out = np.empty(len(shapes))
+        for g in set(shapes.tolist()):
+            rows = np.flatnonzero(shapes == g)
+            normals, offsets = self.plane_blocks[g]
+            out[rows] = (local.take(rows, axis=0) @ normals + offsets).max(axis=1)
+        return out
 
     def rounds(self, shapes: np.ndarray, local: FloatArray) -> FloatArray:
         """|x − clamp(x_z, −h, h) e_z| − r: spheres (h = 0) and capsules."""
@@ -159,6 +165,7 @@ class ShapeSet:
         return np.linalg.norm(offset, axis=1) - self.radius[shapes]
 
     def cylinders(self, shapes: np.ndarray, local: FloatArray) -> FloatArray:
+        """The cylinder's signed distance of the module docstring."""
         radial = np.hypot(local[:, 0], local[:, 1]) - self.radius[shapes]
         axial = np.abs(local[:, 2]) - self.half_length[shapes]
         outside = np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0))
