@@ -113,6 +113,10 @@ def effort_table(results: list, minutes: float) -> list[str]:
     )
     lines.append("| slides (4 subjects) | | 867 (436-2332) | 96 (60-157) | | 6 (4:20-7:30) |")
     lines.append("")
+    for r in results:
+        if not r.reached:
+            lines.append(f"- {r.teacher}: {r.why}.")
+    lines.append("")
     lines.append(
         f"A person's time is {PER_TOUCH_SECONDS:g} s a touch and {PER_CORRECTION_SECONDS:g} s a correction "
         f"(stated; chosen so that the slides' means take their 6 h). {len(results)} sessions took "

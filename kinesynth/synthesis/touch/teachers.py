@@ -36,9 +36,10 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.optimize import nnls
 
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.model import Robot
@@ -71,6 +72,11 @@ __all__ = [
 
 PER_TOUCH_SECONDS = 20.0
 PER_CORRECTION_SECONDS = 45.0
+#: Damping of the teacher's plan, relative to the mean squared size of its instructions' meanings: a
+#: plan of small presses is preferred to one whose large presses cancel each other.
+PLAN_DAMPING = 0.1
+#: The lightest press a teacher gives (a reading of 0.1).
+MIN_STRENGTH = 0.1
 #: A full press (value 1) of a symbolic instruction moves its joint by this much (rad).
 SYMBOLIC_STEP = 0.25
 #: The passive teacher's full press moves a typical arm joint by about this much (rad).
@@ -328,22 +334,42 @@ class Teacher:
         watched: np.ndarray,
         known: Sequence[int] = (),
     ) -> tuple[int, float, FloatArray]:
-        """The instruction and strength whose meaning brings the watched joints closest to ``desired``
-        (a change of at most ``max_step`` rad on any joint; the ``known`` instructions favoured by the
-        habit), and that meaning."""
+        """The instruction and strength to press next, and its meaning, towards the change ``desired`` of
+        the watched joints.
+
+        The teacher plans the whole change as a sum of presses: nonnegative strengths s minimising
+        ‖Δ_w − Σ_k s_k M_k,w‖ over the instructions' meanings M_k at this posture (``scipy.optimize.nnls``;
+        a press cannot pull, so s ≥ 0), the ``known`` instructions' columns weighted by (1 + habit) so
+        that the plan takes them first (people keep to the touches they know). It presses the planned
+        instruction whose press alone (at its planned strength, or less if less brings the change closer)
+        helps most, within [``MIN_STRENGTH``, 1] and a change of at most ``max_step`` rad on any joint: so
+        each press makes the posture better (when understood as meant) and the presses keep to one
+        consistent plan. Choosing the single best press among all (matching pursuit) zig-zags when, as with
+        a passive or active convention, every press moves several joints at once; pressing the plan's
+        largest term first makes the posture worse until the rest of the plan follows. With no planned
+        press that helps, the single press of largest gain is taken."""
         units = self.unit_touches(robot)
         count = len(units)
         meanings = self.convention.meaning(units, np.tile(posture, (count, 1)), np.tile(gravity, (count, 1)))
         seen = meanings[:, watched]
+        weight = np.ones(count)
+        weight[list(known)] += self.habit
+        columns = seen.T * weight
+        damping = np.sqrt(PLAN_DAMPING * np.mean(np.einsum("jk,jk->k", columns, columns)))
+        system = np.vstack([columns, damping * np.eye(count)])
+        target = np.concatenate([desired[watched], np.zeros(count)])
+        plan = nnls(system, target, maxiter=50 * count)[0] * weight
         along = seen @ desired[watched]
         norms = np.einsum("kj,kj->k", seen, seen)
-        peak = np.abs(meanings).max(axis=1)
         usable = (along > 0) & (norms > 1e-12)
-        strength = np.where(usable, along / np.where(norms > 0, norms, 1.0), 0.0)
-        strength = np.clip(strength, 0.1, np.minimum(1.0, self.max_step / np.maximum(peak, 1e-12)))
-        gain = np.where(usable, 2 * strength * along - strength**2 * norms, -np.inf)
-        gain[list(known)] *= 1.0 + self.habit
-        k = int(np.argmax(gain))
+        alone = np.where(usable, along / np.where(norms > 0, norms, 1.0), 0.0)
+        planned = plan > 1e-9
+        wanted = np.where(planned, np.minimum(plan, alone), alone)
+        ceiling = np.minimum(1.0, self.max_step / np.maximum(np.abs(meanings).max(axis=1), 1e-12))
+        strength = np.clip(wanted, MIN_STRENGTH, ceiling)
+        gain = np.where(usable, 2 * strength * along - strength**2 * norms, -np.inf) * weight
+        helps = planned & (gain > 0)
+        k = int(np.argmax(np.where(helps, gain, -np.inf) if helps.any() else gain))
         return k, float(strength[k]), strength[k] * meanings[k]
 
     def press(self, robot: Robot, k: int, strength: float, rng: np.random.Generator) -> FloatArray:
@@ -412,7 +438,8 @@ class SessionResult:
     (``touches``, ``corrections``, ``instructions`` = distinct instructions taught) and a person's
     ``seconds``; per touch whether it was ``corrected`` and the largest keyframe ``errors`` (rad) before
     it; the examples (touch readings, postures, gravity, meant responses); every posture the editor
-    produced with its base pose; the final motion."""
+    produced with its base pose; the final motion; ``why`` it stopped short of the target ("" if it
+    reached it)."""
 
     teacher: str
     reached: bool
@@ -428,6 +455,7 @@ class SessionResult:
     responses: FloatArray
     produced: tuple[tuple[FloatArray, FloatArray | None], ...]
     motion: KeyframeMotion
+    why: str = ""
 
     def corrections_per(self, window: int = 10) -> FloatArray:
         """Corrections in each block of ``window`` consecutive touches (the learning curve)."""
@@ -476,7 +504,7 @@ def run_session(
         base = editor.base_poses[k]
         gravity = gravity_direction(robot, base) if robot.has_floating_base else WORLD_GRAVITY.copy()
         desired = target.postures[k] - postures[k]
-        desired[np.abs(desired) <= tolerance] = 0.0  # what the teacher sees to be wrong
+        # the teacher sees the whole posture: small errors count, or the presses for the large ones grow them
         instruction, strength, meant = teacher.choose(
             robot, desired, postures[k], gravity, watched, sorted(log.used)
         )
@@ -489,7 +517,50 @@ def run_session(
             edit = editor.correct(meant)
             log.add(True, instruction, gaps.max(), reading, postures[k], gravity, meant, edit)
     final = np.abs(target.postures[:, watched] - editor.motion.postures[:, watched]).max()
-    return log.result(teacher.name, bool(final <= tolerance), editor.motion, robot)
+    reached = bool(final <= tolerance)
+    why = "" if reached else why_not_reached(robot, teacher, editor, target, watched, tolerance, log)
+    return replace(log.result(teacher.name, reached, editor.motion, robot), why=why)
+
+
+def why_not_reached(
+    robot: Robot,
+    teacher: Teacher,
+    editor: TouchEditor,
+    target: KeyframeMotion,
+    watched: np.ndarray,
+    tolerance: float,
+    log: SessionLog,
+) -> str:
+    """Why a session stopped short, at the first keyframe still off its target: whether any nonnegative
+    combination of the teacher's presses (any strengths, their meanings at that keyframe's posture, to
+    first order) gives the change that remains (``scipy.optimize.nnls``), else which joint it cannot
+    reach and by how much; or that the touches ran out or progress stalled."""
+    postures = editor.motion.postures
+    gaps = np.abs(target.postures[:, watched] - postures[:, watched]).max(axis=1)
+    k = int(np.flatnonzero(gaps > tolerance)[0])
+    base = editor.base_poses[k]
+    gravity = gravity_direction(robot, base) if robot.has_floating_base else WORLD_GRAVITY.copy()
+    units = teacher.unit_touches(robot)
+    meanings = teacher.convention.meaning(
+        units, np.tile(postures[k], (len(units), 1)), np.tile(gravity, (len(units), 1))
+    )[:, watched]
+    desired = (target.postures[k] - postures[k])[watched]
+    strengths = nnls(meanings.T, desired, maxiter=50 * len(units))[0]
+    left = desired - meanings.T @ strengths
+    j = int(np.argmax(np.abs(left)))
+    stop = "stalled (no 1 % progress in 100 touches)" if log.stalled() else "ran out of touches"
+    if abs(left[j]) > tolerance:
+        return (
+            f"{stop} at keyframe {k}: the best nonnegative combination of the teacher's presses (least squares "
+            f"over the watched joints, to first order) still leaves {robot.joint_names[watched[j]]} "
+            f"{left[j]:+.3f} rad off (it is {desired[j]:+.3f} rad off): out of the convention's reach at this "
+            "posture"
+        )
+    return (
+        f"{stop} at keyframe {k}: the change left ({np.abs(desired).max():.3f} rad at most) is within the "
+        f"reach of the teacher's presses to first order, with a total strength of {strengths.sum():.3g} "
+        "full presses"
+    )
 
 
 @dataclass
