@@ -144,3 +144,27 @@ def test_teacher_distance(talos: ks.Robot) -> None:
     near, _ = teacher_distance(passive, noisy, touches, postures, gravity)
     far, far_cosine = teacher_distance(passive, ActiveConvention(talos), touches, postures, gravity)
     assert 0.0 < near < far and far_cosine == pytest.approx(-1.0)
+
+
+def test_the_teacher_presses_a_planned_instruction_that_brings_the_posture_closer(talos: ks.Robot) -> None:
+    rng = np.random.default_rng(4)
+    watched = watched_joints(talos)
+    convention = SymbolicConvention.random(talos, rng, watched)
+    teacher = Teacher.create(talos, "symbolic", convention, rng, sensors=range(30))
+    standing, gravity = talos.posture("standing"), np.array([0.0, 0.0, -1.0])
+    meanings = convention.meaning(
+        teacher.unit_touches(talos), np.tile(standing, (30, 1)), np.tile(gravity, (30, 1))
+    )
+    desired = 0.4 * meanings[3] + 0.3 * meanings[17]  # a change two instructions make together
+    k, strength, meant = teacher.choose(talos, desired, standing, gravity, watched)
+    assert k in (3, 17)
+    np.testing.assert_allclose(meant, strength * meanings[k])
+    assert np.linalg.norm((desired - meant)[watched]) < np.linalg.norm(desired[watched])
+
+
+def test_a_session_that_stops_short_says_why(talos: ks.Robot, motions: tuple) -> None:
+    start, target = motions
+    teacher = Teacher.create(talos, "passive", PassiveConvention(talos), np.random.default_rng(0))
+    session = run_session(talos, teacher, start, target, max_touches=3, seed=0)
+    assert not session.reached and session.touches == 3
+    assert session.why.startswith("ran out of touches at keyframe 1")
