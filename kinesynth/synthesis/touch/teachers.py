@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import nnls
+from scipy.optimize import linprog, nnls
 
 from kinesynth.errors import InvalidInputError
 from kinesynth.robots.model import Robot
@@ -531,10 +531,12 @@ def why_not_reached(
     tolerance: float,
     log: SessionLog,
 ) -> str:
-    """Why a session stopped short, at the first keyframe still off its target: whether any nonnegative
-    combination of the teacher's presses (any strengths, their meanings at that keyframe's posture, to
-    first order) gives the change that remains (``scipy.optimize.nnls``), else which joint it cannot
-    reach and by how much; or that the touches ran out or progress stalled."""
+    """Why a session stopped short, at the first keyframe still off its target, from the linear program
+    (``scipy.optimize.linprog``) over nonnegative strengths s of the teacher's presses, to first order at
+    that keyframe's posture (their meanings M_k there): the smallest t with |Δ_w − Σ_k s_k M_k,w| ≤ t on
+    every watched joint. If t > ``tolerance``, no combination of the teacher's presses reaches the target
+    from there (the joint that stays t off is named); else the least total strength that does is given,
+    with whether the touches ran out or progress stalled."""
     postures = editor.motion.postures
     gaps = np.abs(target.postures[:, watched] - postures[:, watched]).max(axis=1)
     k = int(np.flatnonzero(gaps > tolerance)[0])
@@ -545,22 +547,41 @@ def why_not_reached(
         units, np.tile(postures[k], (len(units), 1)), np.tile(gravity, (len(units), 1))
     )[:, watched]
     desired = (target.postures[k] - postures[k])[watched]
-    strengths = nnls(meanings.T, desired, maxiter=50 * len(units))[0]
-    left = desired - meanings.T @ strengths
-    j = int(np.argmax(np.abs(left)))
     stop = "stalled (no 1 % progress in 100 touches)" if log.stalled() else "ran out of touches"
-    if abs(left[j]) > tolerance:
+    best, strengths = closest_combination(meanings, desired)
+    left = desired - meanings.T @ strengths
+    if best > tolerance:
+        j = int(np.argmax(np.abs(left)))
         return (
-            f"{stop} at keyframe {k}: the best nonnegative combination of the teacher's presses (least squares "
-            f"over the watched joints, to first order) still leaves {robot.joint_names[watched[j]]} "
-            f"{left[j]:+.3f} rad off (it is {desired[j]:+.3f} rad off): out of the convention's reach at this "
-            "posture"
+            f"{stop} at keyframe {k}, {np.abs(desired).max():.3f} rad off: no combination of the teacher's "
+            f"presses (any strengths, first order at this posture) brings every watched joint within "
+            f"{tolerance:g} rad; the best leaves {robot.joint_names[watched[j]]} {left[j]:+.3f} rad off: the "
+            "target is out of the convention's reach from here"
         )
+    total = least_total_strength(meanings, desired, tolerance)
     return (
-        f"{stop} at keyframe {k}: the change left ({np.abs(desired).max():.3f} rad at most) is within the "
-        f"reach of the teacher's presses to first order, with a total strength of {strengths.sum():.3g} "
+        f"{stop} at keyframe {k}, {np.abs(desired).max():.3f} rad off: the target is within the reach of the "
+        f"teacher's presses (first order at this posture), with a total strength of at least {total:.3g} "
         "full presses"
     )
+
+
+def closest_combination(meanings: FloatArray, desired: FloatArray) -> tuple[float, FloatArray]:
+    """min over s ≥ 0 of maxⱼ |desired_j − (Mᵀ s)_j| (a linear program in (s, t)), and that s."""
+    count, joints = meanings.shape
+    ones = np.ones((joints, 1))
+    upper = np.block([[meanings.T, -ones], [-meanings.T, -ones]])
+    cost = np.zeros(count + 1)
+    cost[-1] = 1.0
+    solution = linprog(cost, A_ub=upper, b_ub=np.concatenate([desired, -desired]), bounds=(0, None))
+    return float(solution.x[-1]), solution.x[:-1]
+
+
+def least_total_strength(meanings: FloatArray, desired: FloatArray, tolerance: float) -> float:
+    """min Σ s over s ≥ 0 with |desired − Mᵀ s| ≤ ``tolerance`` on every joint (a linear program)."""
+    upper = np.vstack([meanings.T, -meanings.T])
+    bound = np.concatenate([desired + tolerance, tolerance - desired])
+    return float(linprog(np.ones(len(meanings)), A_ub=upper, b_ub=bound, bounds=(0, None)).fun)
 
 
 @dataclass
