@@ -271,5 +271,9 @@ def test_classify_computes_the_evidence_of_the_pressed_sensors(
     np.testing.assert_array_equal(causes.environment_gap[pressed], environment_gap[pressed])
     assert np.isnan(causes.self_gap[~pressed]).all()
     fresh = TouchClassifier(talos).gaps(q, base)  # a classifier without a cache gives the same gaps
-    np.testing.assert_array_equal(fresh[0], self_gap)
+    cutoff = classifier.contact_distance + 8.0 * classifier.width  # beyond it, gaps are lower bounds
+    near = (fresh[0] < cutoff) | (self_gap < cutoff)
+    assert near.any()
+    np.testing.assert_allclose(fresh[0][near], self_gap[near], atol=1e-12)
+    assert np.all(fresh[0][~near] >= cutoff) and np.all(self_gap[~near] >= cutoff)
     np.testing.assert_array_equal(fresh[1], environment_gap)
