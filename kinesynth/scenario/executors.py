@@ -10,9 +10,11 @@ raises ``KeyboardInterrupt`` to the caller, which has written nothing outside it
   start method).
 - ``ray`` (:class:`RayExecutor`): each job is one Ray task (``num_cpus=1``, not retried), on the cluster
   at ``address`` (``auto``: the one ``ray start --head`` started on this machine; ``ray://host:port``:
-  a remote cluster through Ray Client) or, without an address, on a local Ray instance started with
-  this machine's cores and shut down at the end. When Ray is already initialised in this process, its
-  instance is used as it is. The workers need kinesynth installed (the same version); the jobs carry
+  a remote cluster through Ray Client) or, without an address, on kinesynth's local Ray instance with
+  this machine's cores (or ``--jobs`` CPUs): the first such run starts it in a background process and
+  later runs join it (:mod:`kinesynth.scenario.ray_instance`; ``kinesynth ray stop`` stops it, and it
+  stops by itself when idle). When Ray is already initialised in this process, its instance is used
+  as it is. The workers need kinesynth installed (the same version); the jobs carry
   their scenario's contents and input files, so no path of this machine is needed there.
 """
 
@@ -21,8 +23,10 @@ from __future__ import annotations
 import importlib
 import logging
 import os
+import threading
 import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -82,7 +86,7 @@ class LocalExecutor:
                 done(k, run_job(job, progress))
             return
         import multiprocessing
-        from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=context) as pool:
@@ -103,6 +107,20 @@ class LocalExecutor:
                 raise
 
 
+def in_background(function: Callable[[], str]) -> Future[str]:
+    """``function()`` run in a daemon thread; its result (or exception) in the returned future."""
+    future: Future[str] = Future()
+
+    def work() -> None:
+        try:
+            future.set_result(function())
+        except BaseException as err:
+            future.set_exception(err)
+
+    threading.Thread(target=work, name="kinesynth-ray-instance", daemon=True).start()
+    return future
+
+
 def import_ray() -> ModuleType:
     """The ``ray`` module; a KinesynthError saying how to install it when it is not there."""
     try:
@@ -117,24 +135,47 @@ class RayExecutor:
     """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance."""
 
     def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
+        from kinesynth.scenario.ray_instance import prepare_environment
+
+        #: join kinesynth's local instance (else, without an address, start one for this run only)
+        self.join_local = address is None and prepare_environment()
         self.ray = import_ray()
         self.address = address
         self.cpus = cpus
         self.description = f"Ray at {address}" if address else "a local Ray instance"
+        self.joining: Future[str] | None = None
+        if self.join_local and not self.ray.is_initialized():
+            # find or start the instance while the caller loads its scenarios
+            self.joining = in_background(self.join_address)
+
+    def join_address(self) -> str:
+        from kinesynth.scenario.ray_instance import join_address
+
+        return join_address(self.cpus or os.cpu_count() or 1)
 
     def _connect(self) -> bool:
-        """Start or join Ray unless this process already did; whether we did (and must shut it down)."""
+        """Join Ray unless this process already did; whether we did (and must disconnect at the end).
+
+        Without an address, the cluster is kinesynth's local instance (started now if none runs), or,
+        when this process imported Ray before it could prepare to join one, an instance of its own.
+        """
         ray = self.ray
         if ray.is_initialized():
             return False
-        options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
-        if self.address is None:
-            options.update(num_cpus=self.cpus or os.cpu_count() or 1, include_dashboard=False)
         with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
             warnings.simplefilter("always")
             try:
-                # "local": always a new instance, even when `ray start` left a cluster running here
-                ray.init(address=self.address or "local", **options)
+                options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
+                if self.join_local:
+                    address = self.joining.result() if self.joining else self.join_address()
+                    ray.init(address=address, **options)
+                elif self.address is None:
+                    cpus = self.cpus or os.cpu_count() or 1
+                    ray.init(address="local", num_cpus=cpus, include_dashboard=False, **options)
+                else:
+                    ray.init(address=self.address, **options)
+            except KinesynthError:
+                raise
             except Exception as err:  # Ray raises bare Exception when a node does not come up in time
                 where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
                 said = "".join(f" ({_one_line(w.message)})" for w in caught[:1])
