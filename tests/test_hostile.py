@@ -8,7 +8,9 @@ files. One argument at a time is replaced by a drawn bad value. Whatever the cal
 - raise nothing but a ``KinesynthError`` subclass (or succeed: an extreme but valid value may work),
 - print nothing (file descriptors 1 and 2), warn only with ``KinesynthWarning``,
 - leave no file behind in its working folder when it fails,
-- return within ``DEADLINE`` (hypothesis' per-example deadline; generous, this is not a benchmark).
+- not run away: a call still running after ``HARD_LIMIT_S`` is stopped and fails the test (a guard against
+  unbounded work, not a timing assertion: an absurd but valid request, such as a velocity scale of 1e-9 that
+  makes a 20,000 s motion sampled at 100 Hz, may take seconds on a loaded machine).
 
 The command line (``kinesynth.cli.main``) may print, but on failure only ``kinesynth: error:`` lines (or
 argparse's usage message), and never a traceback. A new public function is one more entry.
@@ -24,7 +26,6 @@ import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
@@ -37,8 +38,6 @@ import kinesynth as ks
 from kinesynth.cli import main as cli_main
 from kinesynth.errors import KinesynthError, KinesynthWarning
 
-#: Per-call deadline: a clean refusal is instant, a hostile-but-valid request must not run away.
-DEADLINE = timedelta(seconds=5)
 #: A call still running after this long is stopped (the deadline is only checked once a call returns).
 HARD_LIMIT_S = 30
 #: Memory a call may allocate beyond what the process holds: more raises MemoryError (and fails the test),
@@ -957,7 +956,7 @@ CASES = [(entry, argument) for entry in ENTRIES for argument in sorted(entry.bad
 @pytest.mark.parametrize(("entry", "argument"), CASES, ids=[f"{e.name}:{a}" for e, a in CASES])
 @settings(
     max_examples=EXAMPLES,
-    deadline=DEADLINE,
+    deadline=None,  # no timed assertion: HARD_LIMIT_S guards against a runaway call
     derandomize=True,
     database=None,
     phases=[Phase.explicit, Phase.generate],  # no shrinking: a failure is reported as first found, fast
