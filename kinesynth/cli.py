@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import kinesynth
-from kinesynth.errors import KinesynthError
+from kinesynth.errors import InvalidInputError, KinesynthError
 from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL
 
 if TYPE_CHECKING:  # rich and the robot models (Pinocchio) are imported where a handler needs them
@@ -77,10 +77,13 @@ def joint_type(robot: Robot, index: int) -> str:
 
 
 def robots_table(names: Sequence[str] | None = None) -> Table:
-    """One row per robot: name, kind, DOF, active collision pairs, skin sensors, source."""
+    """One row per built-in robot: name, kind, DOF, active collision pairs, skin sensors, source.
+
+    From the catalogue (:mod:`kinesynth.robots.catalog`): no model is loaded.
+    """
     from rich.table import Table
 
-    from kinesynth.robots import list_robots, load_robot
+    from kinesynth.robots.catalog import BUILTINS, list_robots
 
     table = Table(title="kinesynth built-in robots")
     table.add_column("name", no_wrap=True, style="bold")
@@ -90,14 +93,18 @@ def robots_table(names: Sequence[str] | None = None) -> Table:
     table.add_column("skin sensors", justify="right")
     table.add_column("source")
     for name in list_robots() if names is None else names:
-        robot = load_robot(name)
+        if name not in BUILTINS:
+            raise InvalidInputError(
+                f"unknown built-in robot {name!r}; the built-in robots are {', '.join(list_robots())}"
+            )
+        spec = BUILTINS[name]
         table.add_row(
-            _text(robot.name),
-            _text(robot.info.kind),
-            _text(robot.nq),
-            _text(len(robot.collision_pairs)),
-            _text(robot.info.skin_count),
-            _text(robot.info.source),
+            _text(spec.name),
+            _text(spec.kind),
+            _text(spec.dof),
+            _text(spec.active_pairs),
+            _text(spec.skin_count),
+            _text(spec.description),
         )
     return table
 

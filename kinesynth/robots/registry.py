@@ -9,7 +9,6 @@ import os
 import site
 import sys
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -19,6 +18,7 @@ import pinocchio as pin
 
 from kinesynth import validation
 from kinesynth.errors import InvalidInputError, RobotLoadError
+from kinesynth.robots.catalog import BUILTINS, RobotSpec
 from kinesynth.robots.collision import bounding_radius, convexify, filter_pairs, shape_points
 from kinesynth.robots.model import Robot, RobotInfo, actuated_joints
 from kinesynth.robots.native import native_call
@@ -28,122 +28,6 @@ from kinesynth.robots.sanity import check_model
 #: disables no pair (MoveIt's setup assistant does the same with more samples).
 RANDOM_FILTER_SAMPLES = 150
 RANDOM_FILTER_SEED = 0
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """How to build one built-in robot."""
-
-    name: str
-    kind: str
-    urdf: str
-    srdf: str | None
-    description: str
-    floating_base: bool = False
-    skin_count: int = 90
-    standing: str | None = None
-    acceleration_limit: dict[str, float] = field(default_factory=dict)
-    velocity_limit: dict[str, float] = field(default_factory=dict)
-    jerk_limit: dict[str, float] = field(default_factory=dict)
-    in_project: bool = False
-    feet: tuple[str, ...] = ()
-
-
-# Panda acceleration limits: Franka Emika's published joint limits (rad/s^2).
-PANDA_ACCELERATION = {
-    f"panda_joint{i + 1}": a for i, a in enumerate([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
-}
-# Panda jerk limits: Franka Emika's published joint limits, 7,500 rad/s^3 for each arm joint (the
-# fingers keep the default rule).
-PANDA_JERK = {f"panda_joint{i + 1}": 7500.0 for i in range(7)}
-# iCub's URDF carries a placeholder of 100 rad/s; its motors reach about 10 rad/s at the joints.
-ICUB_VELOCITY = 10.0
-
-BUILTINS: dict[str, RobotSpec] = {
-    spec.name: spec
-    for spec in [
-        RobotSpec(
-            "talos",
-            "humanoid",
-            "talos_data/robots/talos_reduced.urdf",
-            "talos_data/srdf/talos.srdf",
-            "PAL Robotics TALOS humanoid (example-robot-data, reduced)",
-            True,
-            90,
-            "half_sitting",
-            feet=("left_sole_link", "right_sole_link"),
-        ),
-        RobotSpec(
-            "g1",
-            "humanoid",
-            "g1_description/urdf/g1_29dof_rev_1_0.urdf",
-            None,
-            "Unitree G1 humanoid, 29 DOF (example-robot-data)",
-            True,
-            90,
-            None,
-            feet=("left_ankle_roll_link", "right_ankle_roll_link"),
-        ),
-        RobotSpec(
-            "romeo",
-            "humanoid",
-            "romeo_description/urdf/romeo_small.urdf",
-            "romeo_description/srdf/romeo_small.srdf",
-            "Aldebaran Romeo humanoid (example-robot-data, small)",
-            True,
-            90,
-            "half_sitting",
-            feet=("l_sole", "r_sole"),
-        ),
-        RobotSpec(
-            "icub",
-            "humanoid",
-            "icub_description/robots/icub_reduced.urdf",
-            "icub_description/srdf/icub.srdf",
-            "IIT iCub humanoid (example-robot-data, reduced)",
-            True,
-            90,
-            "half_sitting",
-            velocity_limit={"*": ICUB_VELOCITY},
-            feet=("l_sole", "r_sole"),
-        ),
-        RobotSpec(
-            "ur5",
-            "arm",
-            "ur_description/urdf/ur5_robot.urdf",
-            "ur_description/srdf/ur5.srdf",
-            "Universal Robots UR5 arm (example-robot-data)",
-            False,
-            30,
-        ),
-        RobotSpec(
-            "panda",
-            "arm",
-            "panda_description/urdf/panda.urdf",
-            "panda_description/srdf/panda.srdf",
-            "Franka Emika Panda arm with gripper (example-robot-data)",
-            False,
-            30,
-            acceleration_limit=PANDA_ACCELERATION,
-            jerk_limit=PANDA_JERK,
-        ),
-        RobotSpec(
-            "isac_arm",
-            "arm",
-            "isac_arm.urdf",
-            "isac_arm.srdf",
-            "ISAC-style 6-DOF right arm on a fixed torso (kinesynth)",
-            False,
-            20,
-            in_project=True,
-        ),
-    ]
-}
-
-
-def list_robots() -> list[str]:
-    """Names of the built-in robots."""
-    return list(BUILTINS)
 
 
 def example_robot_data_share() -> Path:
