@@ -447,13 +447,15 @@ def test_finite_difference_jerk_of_a_cubic() -> None:
 
 def test_a_coarse_grid_is_refined_instead_of_slowed_down(isac: ks.Robot) -> None:
     # 12 grid points for 8 waypoints: TOPP-RA alone exceeds the limits between grid points; refinement
-    # enforces them there, so no uniform slowdown (beyond rounding to whole periods) and no warning.
+    # enforces them there, so the uniform slowdown is at most REFINE_RTOL (beyond rounding to whole
+    # periods) and there is no warning.
     waypoints = random_waypoints(isac, 0, 8)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         result = time_parameterize_detailed(isac, waypoints, grid_points=12)
-    assert result.grid_size > 12
-    assert result.duration <= result.toppra_duration + 1.0 / 100.0 + 1e-9
+    assert result.grid_size > 12 and result.refinement_rounds >= 1
+    bound = result.toppra_duration * (1.0 + timing_refinement.REFINE_RTOL) + 1.0 / 100.0 + 1e-9
+    assert result.duration <= bound
     rv, ra = fd_ratios(isac, result.trajectory)
     assert rv <= 1 + RTOL and ra <= 1 + RTOL
 

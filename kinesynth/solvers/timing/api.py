@@ -18,7 +18,7 @@ from kinesynth.solvers.timing.jerk_limited import joint_jerk, solve_jerk_limited
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
 from kinesynth.solvers.timing.path import GRID_MAX_POINTS, make_grid
 from kinesynth.solvers.timing.problem import TimingProblem, build_problem, jerk_limits, warn
-from kinesynth.solvers.timing.refinement import Refined, limit_ratios, refine
+from kinesynth.solvers.timing.refinement import REFINE_RTOL, Refined, limit_ratios, refine
 from kinesynth.solvers.timing.verification import (
     LimitCheck,
     check_sample_count,
@@ -36,8 +36,9 @@ from kinesynth.trajectory import Trajectory
 FloatArray = NDArray[np.float64]
 
 FALLBACKS = (None, "scale")
-#: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this.
-REPAIR_WARNING = 0.01
+#: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this (the grid is
+#: refined where it would).
+REPAIR_WARNING = REFINE_RTOL
 _SMOOTHING_ROUNDS = 6
 _REPAIR_ROUNDS = 6
 
@@ -104,7 +105,7 @@ def _repair_warning(problem: TimingProblem, refined: Refined, needed: float) -> 
         "solve": "TOPP-RA failed on the refined grid; smooth or resample the path there",
     }.get(refined.stopped, "")
     return (
-        f"TOPP-RA's timing exceeds the limits between grid points by up to {float(ratio.max()):.4g}× at "
+        f"TOPP-RA's timing exceeds the limits between grid points (by a slowdown of up to {float(ratio.max()):.4g}×) at "
         f"s={s:.6g} ({where(problem, s)}) after {refined.rounds} rounds of grid refinement "
         f"({refined.grid.size} points); slowed down uniformly by {needed:.4g}"
         + (f"; {advice}" if advice else "")

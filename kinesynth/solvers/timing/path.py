@@ -63,10 +63,12 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
     def path_interval(self) -> np.ndarray:
         return np.array([0.0, self.length])
 
-    def evaluate(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """p, p', p'' (len(s), n) in one pass (Horner on the PCHIP pieces; right limits at waypoints)."""
+    def evaluate(self, s: FloatArray, left: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """p, p', p'' (len(s), n) in one pass (Horner on the PCHIP pieces; at a waypoint the right limits,
+        or with ``left`` the left limits)."""
         c = self._pchip.c
-        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)
+        side = "left" if left else "right"
+        i = np.clip(np.searchsorted(self.knots, s, side=side) - 1, 0, self.knots.size - 2)
         tau = (s - self.knots[i])[:, None]
         c0, c1, c2, c3 = c[0, i], c[1, i], c[2, i], c[3, i]
         p = ((c0 * tau + c1) * tau + c2) * tau + c3

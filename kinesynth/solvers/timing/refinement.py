@@ -32,8 +32,9 @@ from kinesynth.solvers.timing.verification import Measured, measure_law
 
 FloatArray = NDArray[np.float64]
 
-#: Refine where a limit is exceeded by more than this (relative).
-REFINE_RTOL = 1e-4
+#: Refine where removing the excess would need a uniform slowdown by more than this (relative); a smaller
+#: one is applied silently (``REPAIR_WARNING`` of :mod:`kinesynth.solvers.timing.api`).
+REFINE_RTOL = 3e-3
 REFINE_ROUNDS = 8
 #: A new grid point keeps at least this fraction of its interval from both ends.
 MIN_SPLIT = 0.1
@@ -52,9 +53,12 @@ class Refined:
 
 
 def limit_ratios(problem: TimingProblem, m: Measured) -> FloatArray:
-    """Largest |value| / limit over joints and kinds (velocity, acceleration, torque) per check point."""
+    """Per check point, the uniform slowdown that would bring it within the limits: the largest of
+    |q̇| / v_max and sqrt(|q̈| / a_max) over joints (velocities scale as 1/k, accelerations as 1/k²) and of
+    |τ| / τ_max (a bound: torques scale as g + (τ − g)/k²)."""
     ratio = np.maximum(
-        np.max(np.abs(m.qd) / problem.velocity, axis=1), np.max(np.abs(m.qdd) / problem.acceleration, axis=1)
+        np.max(np.abs(m.qd) / problem.velocity, axis=1),
+        np.sqrt(np.max(np.abs(m.qdd) / problem.acceleration, axis=1)),
     )
     if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
         ratio = np.maximum(ratio, np.max(np.abs(m.gravity + m.dynamic) / problem.effort, axis=1))
