@@ -21,7 +21,13 @@ analysis", IEEE T-RO 34(3), 2018, through the ``toppra`` package):
    with toppra's interpolation discretisation (each grid interval checked at both ends, with
    x_{i+1} = x_i + 2Δs_i u_i), but each end evaluated with the p'' of that interval: toppra takes one
    p'' per grid point, and at a waypoint PCHIP's p'' jumps, so the arrival there would go unchecked
-   (raw TOPP-RA on such a path exceeds the acceleration limits at the waypoints). Limits are the
+   (raw TOPP-RA on such a path exceeds the acceleration limits at the waypoints). Between grid points
+   x = ṡ² is linear in s, so q̈ and q̇² at any s of interval i are linear in (u_i, x_i) too: the stage
+   also constrains the accelerations at the interval's midpoint and the velocities at its quarter points
+   (collocation, ``ACCELERATION_POINTS`` / ``VELOCITY_POINTS`` of :mod:`.constraints`). That leaves an
+   excess between grid points of the order of the variation between those points (a 0.2 % slowdown
+   removes it at 100 grid points on a 6-waypoint path, 0.01 % at 500) instead of raw toppra's 2 %.
+   Intervals holding a waypoint (a long densely sampled path) are constrained at their ends only. Limits are the
    robot's × ``velocity_scale`` / ``acceleration_scale``. With ``torque=True`` (fixed-base robots
    only) the torques of all actuated joints τ = A(s) s̈ + B(s) ṡ² + g(s), computed as toppra's
    ``SecondOrderConstraint`` does from Pinocchio's RNEA (joints not in the motion held at the neutral
@@ -31,12 +37,17 @@ analysis", IEEE T-RO 34(3), 2018, through the ``toppra`` package):
    ``ParametrizeConstAccel`` (evaluated here vectorised): t_{i+1} = t_i + 2Δs_i / (ṡ_i + ṡ_{i+1}),
    s̈ = (ṡ_{i+1}² − ṡ_i²) / (2Δs_i); q̇ = p'(s) ṡ, q̈ = p''(s) ṡ² + p'(s) s̈.
 5. **Verification.** Velocities, accelerations (and torques, by RNEA) are evaluated analytically at
-   the output samples, at the grid points and on both sides of every waypoint crossed between grid
-   points. TOPP-RA enforces the limits at the grid points only; any excess between them is removed by a uniform slowdown
-   t → k·t (velocities scale by 1/k, accelerations by 1/k², torques as g + (τ − g)/k²). The duration is
-   also rounded up to a whole number of output periods, so the samples are exactly uniform and the
-   last one is the end at rest. The result must then be within the limits with a relative tolerance
-   of 1e-3 (``VERIFY_RTOL``), otherwise ``InfeasibleError`` is raised rather than a bad trajectory.
+   the output samples, at the grid points, at the quarter points between them and on both sides of
+   every waypoint crossed between grid points (vectorised). Where removing an excess would need a
+   slowdown of more than ``REFINE_RTOL`` (0.3 %), the failing grid intervals get new points and TOPP-RA
+   runs again (:mod:`.refinement`; rare once the collocation holds); what remains is removed by a
+   uniform slowdown t → k·t (velocities scale by 1/k, accelerations by 1/k², torques as
+   g + (τ − g)/k²), with a warning above ``REPAIR_WARNING``. The duration is also rounded up to a
+   whole number of output periods, so the samples are exactly uniform and the last one is the end at
+   rest. The result must then be within the limits with a relative tolerance of 1e-3
+   (``VERIFY_RTOL``), otherwise ``InfeasibleError`` is raised rather than a bad trajectory. TOPP-RA
+   runs with BLAS limited to one thread: its small matrix products gain nothing from threads, and
+   waking them costs tens of milliseconds on a busy machine.
 6. **Keep timing** (``mode="keep_timing"``). The demonstrated time law s_d(t) (a monotone cubic
    Hermite through (t_k, s_k), zero slope at both ends: robots start and stop at rest) gives a speed
    profile ṡ_d(s). TOPP-RA then runs with the extra bound ṡ <= ṡ_d(s): its result is the

@@ -1,19 +1,21 @@
 """Grid refinement: the limits enforced between TOPP-RA's grid points.
 
-TOPP-RA constrains the motion at its grid points only (step 3 of :mod:`kinesynth.solvers.timing`).
-Between two grid points the path acceleration s̈ = u is constant and x = ṡ² is linear in s, so the joint
-acceleration q̈ = p''(s) x + p'(s) u is a polynomial in s whose coefficients change with the path's
-third derivative (and jumps at waypoints inside the interval); where the path bends quickly it can
-exceed a limit well inside an interval whose ends are within it (TOPP-RA's discretisation error).
+TOPP-RA constrains the motion at its grid points and at a few collocation points inside each interval
+(step 3 of :mod:`kinesynth.solvers.timing`). Between them the path acceleration s̈ = u is constant and
+x = ṡ² is linear in s, so the joint acceleration q̈ = p''(s) x + p'(s) u is a polynomial in s whose
+coefficients change with the path's third derivative (and jump at waypoints inside the interval); where
+the path bends quickly, or a waypoint lies inside an interval (a long dense path), it can exceed a
+limit inside an interval whose constrained points are within it (TOPP-RA's discretisation error).
 
-Refinement removes that error instead of slowing the whole motion down: after each solve the motion is
-verified at the check points (:func:`~kinesynth.solvers.timing.verification.check_times`); every grid
-interval holding a point over a limit by more than ``REFINE_RTOL`` gets new grid points, the waypoints
-around the worst point (where p'' jumps) or else the worst point itself, and the interval's midpoint,
-and TOPP-RA runs again on the refined grid. As the interval shrinks, the excess inside it
-shrinks quadratically, so a few rounds suffice; what remains (at most ``REFINE_RTOL`` after convergence)
-is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds or at
-``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
+After the solve the motion is verified at the check points
+(:func:`~kinesynth.solvers.timing.verification.check_times`, vectorised). Only when some point would
+need a uniform slowdown of more than ``REFINE_RTOL`` do the failing grid intervals get new grid points
+(the waypoints around the worst point, where p'' jumps, or else the worst point itself, and the
+interval's midpoint) and TOPP-RA runs again on the refined grid: its controllable sets depend on every
+later stage, so the solve is repeated, but the grid is made finer only where it failed. As an interval
+shrinks, the excess inside it shrinks quadratically, so a round or two suffice; what remains (at most
+``REFINE_RTOL``) is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds
+or at ``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
 """
 
 from __future__ import annotations
