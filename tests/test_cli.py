@@ -125,7 +125,7 @@ def test_readme_python_examples_run(tmp_path: Path) -> None:
         script.write_text(block, encoding="utf-8")
         result = run_python([str(script)], tmp_path)
         assert result.returncode == 0, f"README example {number}: {result.stderr}"
-    assert (tmp_path / "edit.json").stat().st_size > 1000
+    assert (tmp_path / "results" / "edit.json").stat().st_size > 1000
 
 
 HEAVY = (
