@@ -1,20 +1,32 @@
-"""Benchmark: ``time_parameterize`` against raw TOPP-RA on the same path and grid, in the same run.
+"""Benchmark: ``time_parameterize`` against raw TOPP-RA on the same path and grid, in the same run; the
+jerk-limited timing against TOPP-RA + box filter and Ruckig.
 
 For 6 joints (ur5) and 32 joints (talos), a seeded random path through 6 waypoints within the joint
-limits, and TOPP-RA grids of 100, 500 and 1000 points. Both sides start from the waypoints and end
-with positions sampled at 100 Hz:
+limits, and TOPP-RA grids of 100, 500 and 1000 points and the grid ``time_parameterize`` chooses from
+the path's geometry (``grid_points=None``). Both sides start from the waypoints and end with positions
+sampled at 100 Hz:
 
 - ours: ``ks.time_parameterize(robot, waypoints, grid_points=N)``: path, grid, TOPP-RA (velocity and
-  acceleration limits), parametrisation, verification against the limits (and the uniform slowdown
-  that removes any excess between grid points), sampling, the ``Trajectory``;
+  acceleration limits, also at collocation points between grid points), parametrisation, vectorised
+  verification against the limits (refinement or the small uniform slowdown that removes any excess
+  between grid points), sampling, the ``Trajectory``;
 - raw TOPP-RA: the same ``JointPath`` and the same grid (``make_grid(path, N)``), toppra's
   ``JointVelocityConstraint`` and ``JointAccelerationConstraint``, ``TOPPRA(..., solver_wrapper="seidel",
   parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)``, then the output trajectory
-  evaluated at the 100 Hz sample times. No verification.
+  evaluated at the 100 Hz sample times. No verification. ``raw 1 thread`` is the same with BLAS limited
+  to one thread (threadpoolctl), as ours runs TOPP-RA: on a busy machine waking OpenBLAS's threads for
+  toppra's small matrix products costs tens of milliseconds, a gain of ours that is not the method's.
 
-The table gives the median time over repeats (the two sides alternate), the ratio ours / raw with the
-target (at most 1.2), and the motion durations; ``raw excess`` is the largest velocity or acceleration
-ratio of raw TOPP-RA's output at our check points (1 = at the limit), the excess ours removes.
+The table gives the median time over repeats (the sides alternate), the ratio ours / raw with the
+target (at most 1.2) and ours / raw 1 thread, and the motion durations; ``raw excess`` is the largest
+velocity or acceleration ratio of raw TOPP-RA's output on a 1 ms grid (1 = at the limit), the excess
+ours removes. The load average is printed with the table (the machine is shared).
+
+The jerk table (robot.jerk_limit): durations and solve times on the same seeded paths. TOPP-RA (no jerk
+limit) on the C² path of mode "jerk_limited" is a lower bound on the NLP's duration on that path;
+Ruckig (phase-synchronised, rest to rest) moves on straight lines and stops at every waypoint, a
+different path: only point to point are the paths the same. ``NLP, Ruckig's path`` is the NLP on
+Ruckig's path (each straight segment rest to rest, durations summed), the like-for-like comparison.
 
     python benchmarks/timing.py [--quick]
 """
@@ -25,6 +37,7 @@ import argparse
 import functools
 import gc
 import itertools
+import os
 import statistics
 import sys
 import time
@@ -34,12 +47,13 @@ import numpy as np
 import toppra
 import toppra.algorithm
 import toppra.constraint as tc
+from threadpoolctl import threadpool_limits
 
 import kinesynth as ks
 from kinesynth.solvers.timing import JointPath, make_grid
 
 ROBOTS = {"ur5": 6, "talos": 32}
-GRID_SIZES = (100, 500, 1000)
+GRID_SIZES: tuple[int | None, ...] = (100, 500, 1000, None)
 WAYPOINTS = 6
 RATE_HZ = 100.0
 SEED = 0
@@ -57,7 +71,7 @@ def waypoints(robot: ks.Robot) -> np.ndarray:
     return rng.uniform(lower, upper, size=(WAYPOINTS, robot.nq))
 
 
-def raw_toppra(robot: ks.Robot, points: np.ndarray, grid_points: int) -> tuple[np.ndarray, object]:
+def raw_toppra(robot: ks.Robot, points: np.ndarray, grid_points: int | None) -> tuple[np.ndarray, object]:
     """Raw TOPP-RA on our path and grid; positions at the output sample times, and the trajectory."""
     path = JointPath(points)
     grid = make_grid(path, grid_points)
@@ -73,6 +87,16 @@ def raw_toppra(robot: ks.Robot, points: np.ndarray, grid_points: int) -> tuple[n
     duration = float(trajectory.duration)
     times = np.append(np.arange(int(duration * RATE_HZ) + 1) / RATE_HZ, duration)
     return trajectory(times), trajectory
+
+
+def raw_toppra_one_thread(robot: ks.Robot, points: np.ndarray, grid_points: int | None) -> object:
+    """``raw_toppra`` with BLAS limited to one thread."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return raw_toppra(robot, points, grid_points)
+
+
+def load_average() -> str:
+    return ", ".join(f"{value:.1f}" for value in os.getloadavg())
 
 
 def raw_excess(robot: ks.Robot, trajectory: object) -> float:
@@ -106,43 +130,51 @@ def median_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="time_parameterize against raw TOPP-RA")
-    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and grids")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 15
+    grids = (100, 500, None) if args.quick else GRID_SIZES
     print(
         f"time_parameterize vs raw TOPP-RA (seidel, ParametrizeConstAccel), {WAYPOINTS} random waypoints, "
-        f"output at {RATE_HZ:g} Hz, median of {repeats} runs\n"
+        f"output at {RATE_HZ:g} Hz, median of {repeats} runs, load average {load_average()}\n"
     )
     print(
-        "| robot | joints | grid | ours (ms) | raw TOPP-RA (ms) | ratio | target | duration ours / raw (s) | raw excess |"
+        "| robot | joints | grid | ours (ms) | raw TOPP-RA (ms) | ratio | target | raw 1 thread (ms) | ratio "
+        "| duration ours / raw (s) | raw excess |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     worst = 0.0
     for name, joints in ROBOTS.items():
         robot = ks.load_robot(name)
         assert robot.nq == joints
         points = waypoints(robot)
-        for grid_points in GRID_SIZES:
-            result = ks.time_parameterize(robot, points, grid_points=grid_points, rate_hz=RATE_HZ)
+        for grid_points in grids:
+            result = ks.solvers.timing.time_parameterize_detailed(
+                robot, points, grid_points=grid_points, rate_hz=RATE_HZ
+            )
             _, trajectory = raw_toppra(robot, points, grid_points)
-            ours, raw = median_seconds(
+            ours, raw, single = median_seconds(
                 [
                     lambda r=robot, p=points, g=grid_points: ks.time_parameterize(
                         r, p, grid_points=g, rate_hz=RATE_HZ
                     ),
                     lambda r=robot, p=points, g=grid_points: raw_toppra(r, p, g),
+                    lambda r=robot, p=points, g=grid_points: raw_toppra_one_thread(r, p, g),
                 ],
                 repeats,
             )
             ratio = ours / raw
             worst = max(worst, ratio)
             status = "ok" if ratio <= TARGET_RATIO else "MISSED"
+            grid = f"{result.grid_size} (auto)" if grid_points is None else str(grid_points)
             print(
-                f"| {name} | {joints} | {grid_points} | {ours * 1e3:.1f} | {raw * 1e3:.1f} | {ratio:.2f} | "
-                f"<= {TARGET_RATIO:g} ({status}) | {result.duration:.3f} / {float(trajectory.duration):.3f} | "  # type: ignore[attr-defined]
-                f"{raw_excess(robot, trajectory):.3f} |"
+                f"| {name} | {joints} | {grid} | {ours * 1e3:.1f} | {raw * 1e3:.1f} | {ratio:.2f} | "
+                f"<= {TARGET_RATIO:g} ({status}) | {single * 1e3:.1f} | {ours / single:.2f} | "
+                f"{result.duration:.3f} / {float(trajectory.duration):.3f} | "  # type: ignore[attr-defined]
+                f"{raw_excess(robot, trajectory):.3f} |",
+                flush=True,
             )
-    print(f"\nworst ratio {worst:.2f} (target <= {TARGET_RATIO:g})")
+    print(f"\nworst ratio {worst:.2f} (target <= {TARGET_RATIO:g}); load average {load_average()}")
     projection_benchmark(args.quick)
 
 
@@ -216,14 +248,44 @@ def ruckig_duration(robot: ks.Robot, points: np.ndarray, columns: list[int]) -> 
     return total
 
 
+def nlp_on_ruckig_path(robot: ks.Robot, points: np.ndarray, joints: list[str]) -> float:
+    """The jerk-limited NLP on Ruckig's path: each straight segment rest to rest, durations summed."""
+    return sum(
+        ks.time_parameterize(
+            robot, ks.Trajectory([0.0, 1.0], np.array([a, b]), joints), mode="jerk_limited"
+        ).duration
+        for a, b in itertools.pairwise(points)
+    )
+
+
+def timed_median(call: Callable[[], object], repeats: int) -> tuple[object, float]:
+    """The value of ``call`` (or a failure label) and its median wall time over ``repeats``."""
+    times, value = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        try:
+            value = call()
+        except ks.KinesynthError as err:
+            value = f"failed: {type(err).__name__}"
+        times.append(time.perf_counter() - start)
+    return value, statistics.median(times)
+
+
 def jerk_benchmark(quick: bool) -> None:
-    """Durations and solve times on the same paths: TOPP-RA + box filter (max_jerk), the jerk-limited NLP,
-    and Ruckig (exact same path only point-to-point; through waypoints it stops at each one)."""
+    """Durations and solve times on the same paths: TOPP-RA (lower bound), TOPP-RA + box filter
+    (max_jerk), the jerk-limited NLP, Ruckig, and the NLP on Ruckig's path."""
     repeats = 1 if quick else 3
-    print(f"\njerk-limited timing (robot.jerk_limit), seeded random paths, median of {repeats}\n")
-    print("| robot | path | TOPP-RA (s) | TOPP-RA + box (s, ms) | jerk NLP (s, ms) | Ruckig (s, ms) |")
-    print("|---|---|---:|---:|---:|---:|")
-    for name in JERK_ROBOTS:
+    robots = ("panda",) if quick else JERK_ROBOTS
+    print(
+        f"\njerk-limited timing (robot.jerk_limit), seeded random paths, median of {repeats}, "
+        f"load average {load_average()}\n"
+    )
+    print(
+        "| robot | path | TOPP-RA (s) | TOPP-RA + box (s, ms) | jerk NLP (s, ms) | NLP / TOPP-RA "
+        "| Ruckig (s, ms) | NLP, Ruckig's path (s) | that / Ruckig |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name in robots:
         robot = ks.load_robot(name)
         joints = [joint for joint in robot.joint_names if "finger" not in joint]
         columns = [robot.joint_index(joint) for joint in joints]
@@ -233,25 +295,33 @@ def jerk_benchmark(quick: bool) -> None:
             points = rng.uniform(lower, upper, size=(count, len(columns)))
             motion = ks.Trajectory(np.arange(float(count)), points, joints)
             jerk = robot.jerk_limit[columns]
-            cells = []
+            durations, cells, lower_bound = [], [], float("nan")
             for call in (
                 functools.partial(ks.time_parameterize, robot, motion, max_jerk=jerk),
-                functools.partial(ks.time_parameterize, robot, motion, mode="jerk_limited"),
+                functools.partial(
+                    ks.solvers.timing.time_parameterize_detailed, robot, motion, mode="jerk_limited"
+                ),
                 functools.partial(ruckig_duration, robot, points, columns),
             ):
-                times, value = [], None
-                for _ in range(repeats):
-                    start = time.perf_counter()
-                    try:
-                        value = call()
-                    except ks.KinesynthError as err:
-                        value = f"failed: {type(err).__name__}"
-                    times.append(time.perf_counter() - start)
-                duration = value.duration if isinstance(value, ks.Trajectory) else value
-                shown = duration if isinstance(duration, str) else f"{duration:.2f}"
-                cells.append(f"{shown}, {statistics.median(times) * 1e3:.0f}")
-            plain = ks.time_parameterize(robot, motion).duration
-            print(f"| {name} | {label} | {plain:.2f} | " + " | ".join(cells) + " |", flush=True)
+                value, seconds = timed_median(call, repeats)
+                if isinstance(value, ks.solvers.timing.TimingResult):
+                    lower_bound = float(value.toppra_duration or "nan")  # the warm start: TOPP-RA, C² path
+                duration = value.duration if hasattr(value, "duration") else value
+                durations.append(duration)
+                shown = duration if isinstance(duration, str) else f"{duration:.3f}"
+                cells.append(f"{shown}, {seconds * 1e3:.0f}")
+            same = nlp_on_ruckig_path(robot, points, joints)
+            nlp, ruckig = durations[1], durations[2]
+            versus = f"{nlp / lower_bound:.3f}" if isinstance(nlp, float) else "-"
+            print(
+                f"| {name} | {label} | {lower_bound:.3f} | {cells[0]} | {cells[1]} | {versus} | "
+                f"{cells[2]} | {same:.3f} | {same / ruckig:.3f} |",
+                flush=True,
+            )
+    print(
+        "\nTOPP-RA ignores the jerk limit: a lower bound on the NLP's duration on the same (C²) path. Ruckig "
+        "moves on straight lines and stops at every waypoint; the NLP on that path is the last two columns."
+    )
 
 
 if __name__ == "__main__":

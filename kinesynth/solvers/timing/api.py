@@ -39,6 +39,9 @@ FALLBACKS = (None, "scale")
 #: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this (the grid is
 #: refined where it would).
 REPAIR_WARNING = REFINE_RTOL
+#: Mode "jerk_limited": warn when the slowdown that removes the excess between the NLP's constraint points
+#: (the jerk jumps where the path's third derivative does, at waypoints crossed between them) is larger.
+JERK_REPAIR_WARNING = 0.01
 _SMOOTHING_ROUNDS = 6
 _REPAIR_ROUNDS = 6
 
@@ -127,7 +130,7 @@ def _jerk_limited(problem: TimingProblem, start: float, grid: FloatArray, jerk: 
         needed *= max(k, 1.0)
         law = _round_to_period(law, max(k, 1.0), problem.period, len(problem.names))
         factor = law.factor
-    if needed > 1.0 + REPAIR_WARNING:
+    if needed > 1.0 + JERK_REPAIR_WARNING:
         warn(
             f"the jerk-limited timing exceeds the limits between its nodes; slowed down uniformly by {needed:.4g}"
         )

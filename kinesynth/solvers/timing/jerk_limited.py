@@ -17,9 +17,9 @@ interval (the jerk at both ends of each interval too, with that interval's j_k).
 v = a = 0 at both ends (so the accelerations are continuous, zero at the ends, and the jerk bounded).
 v >= 0 at nodes and inner points keeps the motion going forward. Objective: the duration N h.
 
-p', p'' and p''' at the (variable) path positions come from a casadi ``Callback`` evaluating the PCHIP
-pieces with NumPy; its Jacobian (p'', p''', 0: p is piecewise cubic) is a casadi expression of the
-callback's own outputs, so IPOPT gets exact first and second derivatives. The number of intervals follows
+p', p'' and p''' at the (variable) path positions are casadi expressions: the cubic of the spline piece
+holding s, its coefficients selected by steps at the waypoints (:func:`_path_derivatives`), so that
+casadi differentiates them exactly (IPOPT's exact Hessian) without calling back into Python. The number of intervals follows
 the TOPP-RA duration; the start point is the TOPP-RA solution (the caller's) resampled on the N
 intervals and slowed down uniformly until it is inside the limits. IPOPT runs silently (print_level 0,
 print_time false, sb yes). The caller verifies the sampled result against all three limits.
@@ -45,7 +45,7 @@ FloatArray = NDArray[np.float64]
 #: Intervals of the time law: about one per JERK_INTERVAL seconds of the TOPP-RA duration, within bounds.
 JERK_INTERVAL = 0.02
 JERK_MIN_INTERVALS = 30
-JERK_MAX_INTERVALS = 60
+JERK_MAX_INTERVALS = 120
 #: IPOPT options: silent, and a tolerance well below the verification's.
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
@@ -60,55 +60,30 @@ IPOPT_OPTIONS = {
 #: nodes and midpoints stays within the limits.
 JERK_MARGIN = 1e-3
 #: Where inside each interval the limits are imposed besides its ends (fractions of h).
-FRACTIONS = (0.25, 0.5, 0.75)
+FRACTIONS = (0.5,)
 #: The warm start: TOPP-RA slowed down uniformly by at least this (a point inside the limits).
 WARM_START_SLOWDOWN = 1.5
 
 
-class _PathDerivatives(ca.Callback):
-    """s (m,) -> [p'(s) | p''(s) | p'''(s)] (m, 3n), with the Jacobian [p'' | p''' | 0] (block diagonal)."""
+def _path_derivatives(path: JointPath, s: Any) -> tuple[Any, Any, Any]:
+    """p', p'', p''' (m, n) at path positions ``s`` (m,) as casadi expressions of ``s``.
 
-    def __init__(self, path: JointPath, size: int) -> None:
-        ca.Callback.__init__(self)
-        self._path = path
-        self._size = size
-        self._n = path.dof
-        self.construct("path_derivatives", {"enable_fd": False})
-
-    def get_n_in(self) -> int:
-        return 1
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self._size, 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self._size, 3 * self._n)
-
-    def eval(self, arg: list[Any]) -> list[Any]:
-        s = np.clip(np.asarray(arg[0], dtype=np.float64).ravel(), 0.0, self._path.length)
-        _, p1, p2 = self._path.evaluate(s)
-        return [ca.DM(np.hstack([p1, p2, self._path.third(s)]))]
-
-    def has_jacobian(self) -> bool:
-        return True
-
-    def has_jac_sparsity(self, oind: int, iind: int) -> bool:
-        return True
-
-    def get_jac_sparsity(self, oind: int, iind: int, symmetric: bool) -> ca.Sparsity:
-        """Output entry (i, c) depends on s_i only (column-major: row i + c m of the Jacobian)."""
-        rows = np.arange(3 * self._n * self._size)
-        return ca.Sparsity.triplet(rows.size, self._size, rows.tolist(), (rows % self._size).tolist())
-
-    def get_jacobian(self, name: str, inames: list[str], onames: list[str], opts: dict) -> ca.Function:
-        s = ca.MX.sym("s", self._size)
-        out = ca.MX.sym("out", self._size, 3 * self._n)
-        shifted = ca.horzcat(out[:, self._n :], ca.MX.zeros(self._size, self._n))
-        blocks = [ca.diag(shifted[:, c]) for c in range(3 * self._n)]  # column-major vec of the output
-        return ca.Function(name, [s, out], [ca.vertcat(*blocks)], inames, onames, opts)
+    On the spline piece holding s, p = c0 τ³ + c1 τ² + c2 τ + c3 with τ = s − s_k. The piece's
+    coefficients and start are piecewise constant in s: the first piece's plus the jumps at every
+    waypoint passed, (s >= s_k) @ jumps, steps whose derivative casadi takes as zero. So the derivatives
+    are polynomials in s that casadi differentiates exactly (IPOPT's exact Hessian), with no Python
+    callback in the solve.
+    """
+    c = path.spline.c  # (4, K - 1, n)
+    n, pieces, m = path.dof, c.shape[1], s.numel()
+    table = np.hstack([c[0], c[1], c[2], path.knots[:-1, None]])  # (K - 1, 3n + 1): c0, c1, c2, s_k
+    local = ca.repmat(ca.DM(table[0]).T, m, 1)
+    if pieces > 1:
+        passed = ca.repmat(s, 1, pieces - 1) >= ca.repmat(ca.DM(path.knots[1:-1]).T, m, 1)
+        local = local + ca.mtimes(passed, ca.DM(np.diff(table, axis=0)))
+    c0, c1, c2, start = local[:, :n], local[:, n : 2 * n], local[:, 2 * n : 3 * n], local[:, 3 * n]
+    tau = ca.repmat(s - start, 1, n)
+    return (3.0 * c0 * tau + 2.0 * c1) * tau + c2, 6.0 * c0 * tau + 2.0 * c1, 6.0 * c0
 
 
 @dataclass(frozen=True)
@@ -215,9 +190,7 @@ def solve_jerk_limited(problem: TimingProblem, jerk: FloatArray, toppra_law: Any
     points_v = ca.vertcat(v, *(p[1] for p in inner))
     points_a = ca.vertcat(a, *(p[2] for p in inner))
     size = (N + 1) + len(FRACTIONS) * N
-    callback = _PathDerivatives(path, size)  # casadi keeps no reference: it lives until the solve ends
-    derivatives = callback(points_s)
-    p1, p2, p3 = derivatives[:, :n], derivatives[:, n : 2 * n], derivatives[:, 2 * n :]
+    p1, p2, p3 = _path_derivatives(path, ca.fmin(ca.fmax(points_s, 0.0), path.length))
     vel = p1 * ca.repmat(points_v, 1, n)
     acc = p2 * ca.repmat(points_v**2, 1, n) + p1 * ca.repmat(points_a, 1, n)
     jerk_points = _jerk_points(N)  # interval k's j at node k, at node k + 1 and inside
@@ -252,7 +225,6 @@ def solve_jerk_limited(problem: TimingProblem, jerk: FloatArray, toppra_law: Any
     solver = ca.nlpsol("jerk_limited", "ipopt", {"x": y, "f": N * h / h0, "g": g}, IPOPT_OPTIONS)
     result = solver(x0=x0 / D, lbx=lbx / D, ubx=ubx / D, lbg=lbg, ubg=ubg)
     status = solver.stats().get("return_status", "")
-    del callback
     xs = D * np.asarray(result["x"], dtype=np.float64).ravel()
     if not solver.stats().get("success", False):
         raise _failure(problem, xs, np.asarray(result["g"]).ravel(), lbg, ubg, n_dyn + n_fwd, N, status)

@@ -51,6 +51,11 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         return self._orders[order](path_positions)
 
     @property
+    def spline(self) -> PchipInterpolator | CubicSpline:
+        """The SciPy piecewise cubic (PCHIP, or the C² spline with ``smooth``); ``.c`` is (4, K-1, n)."""
+        return self._pchip
+
+    @property
     def dof(self) -> int:
         return int(self.points.shape[1])
 
