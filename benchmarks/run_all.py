@@ -20,8 +20,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SKIP = {Path(__file__).name, "__init__.py"}
-#: The scripts of ``--quick``: together under a minute on a quiet 2-core machine (``make bench-quick``).
-QUICK = ("thesis_tables.py", "timing.py")
+#: The scripts of ``--quick`` (``make bench-quick``): under a minute even on a busy 2-core machine
+#: (timing.py --quick: 44 s wall, about 15 s CPU, at load average 10).
+QUICK = ("timing.py",)
 PROGRESS_SECONDS = 15.0
 
 

@@ -130,10 +130,10 @@ def median_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="time_parameterize against raw TOPP-RA")
-    parser.add_argument("--quick", action="store_true", help="fewer repeats and grids")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, grids and jerk paths")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 15
-    grids = (100, 500, None) if args.quick else GRID_SIZES
+    grids = (100, None) if args.quick else GRID_SIZES
     print(
         f"time_parameterize vs raw TOPP-RA (seidel, ParametrizeConstAccel), {WAYPOINTS} random waypoints, "
         f"output at {RATE_HZ:g} Hz, median of {repeats} runs, load average {load_average()}\n"
@@ -275,7 +275,7 @@ def jerk_benchmark(quick: bool) -> None:
     """Durations and solve times on the same paths: TOPP-RA (lower bound), TOPP-RA + box filter
     (max_jerk), the jerk-limited NLP, Ruckig, and the NLP on Ruckig's path."""
     repeats = 1 if quick else 3
-    robots = ("panda",) if quick else JERK_ROBOTS
+    robots = ("panda",) if quick else JERK_ROBOTS  # quick: panda point to point only
     print(
         f"\njerk-limited timing (robot.jerk_limit), seeded random paths, median of {repeats}, "
         f"load average {load_average()}\n"
@@ -291,7 +291,7 @@ def jerk_benchmark(quick: bool) -> None:
         columns = [robot.joint_index(joint) for joint in joints]
         rng = np.random.default_rng(SEED)
         lower, upper = np.maximum(robot.lower[columns], -2.5), np.minimum(robot.upper[columns], 2.5)
-        for label, count in JERK_PATHS.items():
+        for label, count in list(JERK_PATHS.items())[: 1 if quick else None]:
             points = rng.uniform(lower, upper, size=(count, len(columns)))
             motion = ks.Trajectory(np.arange(float(count)), points, joints)
             jerk = robot.jerk_limit[columns]
