@@ -56,6 +56,19 @@ def make_console() -> Console:
     return console
 
 
+class LazyConsole:
+    """The console of :func:`make_console`, made on first use: a handler that prints plain text (the
+    robot list) does not import rich."""
+
+    def __init__(self) -> None:
+        self._console: Console | None = None
+
+    def __getattr__(self, name: str) -> object:
+        if self._console is None:
+            self._console = make_console()
+        return getattr(self._console, name)
+
+
 def _text(value: object) -> Text:
     """A table cell shown literally (no rich markup in robot names or file paths)."""
     from rich.text import Text
@@ -76,37 +89,54 @@ def joint_type(robot: Robot, index: int) -> str:
     return "prismatic" if "Prismatic" in short or short.startswith("JointModelP") else "revolute"
 
 
-def robots_table(names: Sequence[str] | None = None) -> Table:
-    """One row per built-in robot: name, kind, DOF, active collision pairs, skin sensors, source.
+ROBOTS_COLUMNS = ("name", "kind", "DOF", "active collision pairs", "skin sensors", "source")
 
-    From the catalogue (:mod:`kinesynth.robots.catalog`): no model is loaded.
-    """
-    from rich.table import Table
 
+def robots_rows(names: Sequence[str] | None = None) -> list[tuple[str, ...]]:
+    """One row per built-in robot (``ROBOTS_COLUMNS``), from the catalogue
+    (:mod:`kinesynth.robots.catalog`): no model is loaded."""
     from kinesynth.robots.catalog import BUILTINS, list_robots
 
-    table = Table(title="kinesynth built-in robots")
-    table.add_column("name", no_wrap=True, style="bold")
-    table.add_column("kind")
-    table.add_column("DOF", justify="right")
-    table.add_column("active collision pairs", justify="right")
-    table.add_column("skin sensors", justify="right")
-    table.add_column("source")
+    rows = []
     for name in list_robots() if names is None else names:
         if name not in BUILTINS:
             raise InvalidInputError(
                 f"unknown built-in robot {name!r}; the built-in robots are {', '.join(list_robots())}"
             )
         spec = BUILTINS[name]
-        table.add_row(
-            _text(spec.name),
-            _text(spec.kind),
-            _text(spec.dof),
-            _text(spec.active_pairs),
-            _text(spec.skin_count),
-            _text(spec.description),
+        rows.append(
+            tuple(
+                map(
+                    str,
+                    (spec.name, spec.kind, spec.dof, spec.active_pairs, spec.skin_count, spec.description),
+                )
+            )
         )
+    return rows
+
+
+def robots_table(names: Sequence[str] | None = None) -> Table:
+    """One row per built-in robot: name, kind, DOF, active collision pairs, skin sensors, source (a rich
+    table of :func:`robots_rows`)."""
+    from rich.table import Table
+
+    table = Table(title="kinesynth built-in robots")
+    for column in ROBOTS_COLUMNS:
+        numeric = column in ("DOF", "active collision pairs", "skin sensors")
+        table.add_column(column, justify="right" if numeric else "left", no_wrap=column == "name")
+    for row in robots_rows(names):
+        table.add_row(*map(_text, row))
     return table
+
+
+def plain_table(title: str, columns: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A table as aligned plain text: a title, a header, a rule and the rows (columns two spaces apart)."""
+    widths = [max(len(cell) for cell in column) for column in zip(columns, *rows, strict=False)]
+    lines = [
+        "  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip()
+        for row in [tuple(columns), *rows]
+    ]
+    return "\n".join([title, lines[0], "  ".join("-" * width for width in widths), *lines[1:]])
 
 
 def robot_summary_table(robot: Robot) -> Table:
@@ -217,7 +247,8 @@ def add_robots_command(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_robots_list(args: argparse.Namespace, console: Console) -> int:
-    console.print(robots_table())
+    """Plain text, so that listing imports neither the robot models nor rich (0.13 s of start-up)."""
+    print(plain_table("kinesynth built-in robots", ROBOTS_COLUMNS, robots_rows()))
     return 0
 
 
@@ -400,7 +431,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0 if code is None else code if isinstance(code, int) else ERROR_EXIT
     handler: Handler = args.handler
     try:
-        return handler(args, make_console())
+        return handler(args, LazyConsole())  # type: ignore[arg-type]
     except KinesynthError as error:
         print(f"{PROG}: error: {one_line(str(error)) or type(error).__name__}", file=sys.stderr)
         return ERROR_EXIT

@@ -31,7 +31,7 @@ def test_robots_list_loads_no_model() -> None:
         "import sys\n"
         "from kinesynth.cli import main\n"
         "assert main(['robots']) == 0\n"
-        "print(sorted(m for m in ('pinocchio', 'toppra', 'matplotlib', 'coal') if m in sys.modules))\n"
+        "print(sorted(m for m in ('pinocchio', 'toppra', 'matplotlib', 'coal', 'rich') if m in sys.modules))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],
@@ -44,5 +44,5 @@ def test_robots_list_loads_no_model() -> None:
     ).stdout
     assert out.strip().splitlines()[-1] == "[]"
     for name, spec in BUILTINS.items():
-        row = next(line for line in out.splitlines() if f" {name} " in line)
+        row = " " + next(line for line in out.splitlines() if line.split()[:1] == [name]) + " "
         assert f" {spec.dof} " in row and f" {spec.active_pairs} " in row, row

@@ -32,7 +32,7 @@ def test_robots_lists_every_builtin(capsys: pytest.CaptureFixture[str]) -> None:
     for name in ks.list_robots():
         assert re.search(rf"\b{re.escape(name)}\b", out), name
     isac = ks.load_robot("isac_arm")
-    row = next(line for line in out.splitlines() if " isac_arm " in line)
+    row = " " + next(line for line in out.splitlines() if line.split()[:1] == ["isac_arm"]) + " "
     assert f" {isac.nq} " in row and f" {len(isac.collision_pairs)} " in row
 
 
