@@ -37,7 +37,7 @@ analysis", IEEE T-RO 34(3), 2018, through the ``toppra`` package):
    ``ParametrizeConstAccel`` (evaluated here vectorised): t_{i+1} = t_i + 2Δs_i / (ṡ_i + ṡ_{i+1}),
    s̈ = (ṡ_{i+1}² − ṡ_i²) / (2Δs_i); q̇ = p'(s) ṡ, q̈ = p''(s) ṡ² + p'(s) s̈.
 5. **Verification.** Velocities, accelerations (and torques, by RNEA) are evaluated analytically at
-   the output samples, at the grid points, at the quarter points between them and on both sides of
+   the output samples, at the grid points, at eighths between them and on both sides of
    every waypoint crossed between grid points (vectorised). Where removing an excess would need a
    slowdown of more than ``REFINE_RTOL`` (0.3 %), the failing grid intervals get new points and TOPP-RA
    runs again (:mod:`.refinement`; rare once the collocation holds); what remains is removed by a

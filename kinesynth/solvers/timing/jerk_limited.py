@@ -12,7 +12,7 @@ jerk j_k on each, so that s is a C² piecewise cubic in t, integrated exactly be
 
     q̇ = p'(s) v,   q̈ = p''(s) v² + p'(s) a,   q⃛ = p'''(s) v³ + 3 p''(s) v a + p'(s) j,
 
-bounded by the velocity, acceleration and jerk limits at every node and at the quarter points of every
+bounded by the velocity, acceleration and jerk limits at every node and at the midpoint of every
 interval (the jerk at both ends of each interval too, with that interval's j_k). Rest to rest: s_0 = 0, s_N = L with
 v = a = 0 at both ends (so the accelerations are continuous, zero at the ends, and the jerk bounded).
 v >= 0 at nodes and inner points keeps the motion going forward. Objective: the duration N h.
@@ -60,6 +60,8 @@ IPOPT_OPTIONS = {
 #: nodes and midpoints stays within the limits.
 JERK_MARGIN = 1e-3
 #: Where inside each interval the limits are imposed besides its ends (fractions of h).
+#: (The midpoint only: the quarter points too tripled IPOPT's linear-algebra time for a 1.2 % → 0.8 %
+#: smaller slowdown; what lies between is verified and removed by the uniform slowdown.)
 FRACTIONS = (0.5,)
 #: The warm start: TOPP-RA slowed down uniformly by at least this (a point inside the limits).
 WARM_START_SLOWDOWN = 1.5

@@ -23,6 +23,8 @@ FloatArray = NDArray[np.float64]
 
 #: Relative tolerance of the final verification against the limits.
 VERIFY_RTOL = 1e-3
+#: Where between consecutive breakpoints of the time law the limits are checked (fractions of the time).
+CHECK_FRACTIONS = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)
 #: Largest output: samples × joints (the check points hold several arrays of that size).
 MAX_VALUES = 20_000_000
 
@@ -77,14 +79,14 @@ def check_sample_count(duration: float, period: float, joints: int) -> int:
 
 def check_times(law: Any, period: float, joints: int) -> FloatArray:
     """Where the limits are verified: the output sample times, every breakpoint of the time law (the
-    TOPP-RA grid points, where the path acceleration switches), the quarter points between consecutive
-    grid points (where TOPP-RA does not constrain the motion) and both sides of every time where p'' or
+    TOPP-RA grid points, where the path acceleration switches), the eighths (``CHECK_FRACTIONS``) between
+    consecutive grid points (where TOPP-RA does not constrain the motion) and both sides of every time where p'' or
     s̈ jumps inside an interval (waypoints between grid points; the demonstration's samples)."""
     duration = float(law.duration)
     samples = np.arange(check_sample_count(duration, period, joints)) * period
     eps = 1e-9 * max(1.0, duration)
     nodes = np.unique(np.concatenate([[0.0, duration], law.nodes]))
-    inner = [nodes[:-1] + f * np.diff(nodes) for f in (0.25, 0.5, 0.75)]
+    inner = [nodes[:-1] + f * np.diff(nodes) for f in CHECK_FRACTIONS]
     points = np.concatenate([samples, nodes, law.breakpoints, *inner, law.jumps - eps])
     return np.unique(np.clip(points, 0.0, duration))
 
