@@ -26,6 +26,7 @@ from kinesynth.solvers.timing.verification import (
     limit_check,
     measure,
     measure_law,
+    measure_stretched,
     require_within,
     torque_stretch,
     verify,
@@ -254,8 +255,9 @@ def time_parameterize_detailed(
         elif k <= 1.0 + 1e-9:
             break
         needed *= max(k, 1.0)
-        law = _round_to_period(law, k, period, len(problem.names))
-        measured = measure_law(problem, law)
+        slower = _round_to_period(law, k, period, len(problem.names))
+        measured = measure_stretched(problem, measured, slower, slower.duration / law.duration)
+        law = slower
     if refined is not None and needed > 1.0 + REPAIR_WARNING:
         warn(_repair_warning(problem, refined, needed))
     velocity, acceleration, torque_check = verify(problem, measured, start)

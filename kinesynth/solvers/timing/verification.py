@@ -97,6 +97,37 @@ def measure_law(problem: TimingProblem, law: Any) -> Measured:
     return measure(problem, times, q, qd, qdd, s)
 
 
+def measure_stretched(problem: TimingProblem, m: Measured, law: Any, ratio: float) -> Measured:
+    """The measurement of ``law``, the law measured in ``m`` slowed down uniformly by ``ratio``.
+
+    Exact without evaluating the path again: at time ratio·t the motion is where it was at t, its
+    velocities divided by ratio, its accelerations (and the non-gravity part of the torques) by ratio².
+    Only the output samples of the slower law (new times) are evaluated; they replace any check point
+    at the same time.
+    """
+    samples = np.arange(check_sample_count(law.duration, problem.period, len(problem.names))) * problem.period
+    q, qd, qdd, s = Motion(problem.path, law).evaluate(samples)
+    fresh = measure(problem, samples, q, qd, qdd, s)
+    times, first = np.unique(np.concatenate([samples, m.times * ratio]), return_index=True)
+    old = {"qd": m.qd / ratio, "qdd": m.qdd / ratio**2}
+
+    def merged(new: FloatArray | None, previous: FloatArray | None) -> FloatArray | None:
+        if new is None or previous is None:
+            return None
+        return np.concatenate([new, previous])[first]
+
+    dynamic = None if m.dynamic is None else m.dynamic / ratio**2
+    return Measured(
+        times,
+        np.concatenate([s, m.s])[first],
+        np.concatenate([q, m.q])[first],
+        np.concatenate([qd, old["qd"]])[first],
+        np.concatenate([qdd, old["qdd"]])[first],
+        merged(fresh.gravity, m.gravity),
+        merged(fresh.dynamic, dynamic),
+    )
+
+
 def kinematic_stretch(problem: TimingProblem, m: Measured) -> float:
     rv = float(np.max(np.abs(m.qd) / problem.velocity))
     ra = float(np.max(np.abs(m.qdd) / problem.acceleration))
