@@ -32,7 +32,7 @@ def test_robots_lists_every_builtin(capsys: pytest.CaptureFixture[str]) -> None:
     for name in ks.list_robots():
         assert re.search(rf"\b{re.escape(name)}\b", out), name
     isac = ks.load_robot("isac_arm")
-    row = next(line for line in out.splitlines() if " isac_arm " in line)
+    row = " " + next(line for line in out.splitlines() if line.split()[:1] == ["isac_arm"]) + " "
     assert f" {isac.nq} " in row and f" {len(isac.collision_pairs)} " in row
 
 
@@ -125,7 +125,7 @@ def test_readme_python_examples_run(tmp_path: Path) -> None:
         script.write_text(block, encoding="utf-8")
         result = run_python([str(script)], tmp_path)
         assert result.returncode == 0, f"README example {number}: {result.stderr}"
-    assert (tmp_path / "edit.json").stat().st_size > 1000
+    assert (tmp_path / "results" / "edit.json").stat().st_size > 1000
 
 
 HEAVY = (

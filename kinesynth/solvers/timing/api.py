@@ -18,7 +18,7 @@ from kinesynth.solvers.timing.jerk_limited import joint_jerk, solve_jerk_limited
 from kinesynth.solvers.timing.laws import BlendLaw, Motion, Stretched
 from kinesynth.solvers.timing.path import GRID_MAX_POINTS, make_grid
 from kinesynth.solvers.timing.problem import TimingProblem, build_problem, jerk_limits, warn
-from kinesynth.solvers.timing.refinement import Refined, limit_ratios, refine
+from kinesynth.solvers.timing.refinement import REFINE_RTOL, Refined, limit_ratios, refine
 from kinesynth.solvers.timing.verification import (
     LimitCheck,
     check_sample_count,
@@ -26,6 +26,7 @@ from kinesynth.solvers.timing.verification import (
     limit_check,
     measure,
     measure_law,
+    measure_stretched,
     require_within,
     torque_stretch,
     verify,
@@ -36,8 +37,12 @@ from kinesynth.trajectory import Trajectory
 FloatArray = NDArray[np.float64]
 
 FALLBACKS = (None, "scale")
-#: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this.
-REPAIR_WARNING = 0.01
+#: Warn when removing TOPP-RA's between-grid-point excess needs a slowdown larger than this (the grid is
+#: refined where it would).
+REPAIR_WARNING = REFINE_RTOL
+#: Mode "jerk_limited": warn when the slowdown that removes the excess between the NLP's constraint points
+#: (the jerk jumps where the path's third derivative does, at waypoints crossed between them) is larger.
+JERK_REPAIR_WARNING = 0.01
 _SMOOTHING_ROUNDS = 6
 _REPAIR_ROUNDS = 6
 
@@ -104,7 +109,7 @@ def _repair_warning(problem: TimingProblem, refined: Refined, needed: float) -> 
         "solve": "TOPP-RA failed on the refined grid; smooth or resample the path there",
     }.get(refined.stopped, "")
     return (
-        f"TOPP-RA's timing exceeds the limits between grid points by up to {float(ratio.max()):.4g}× at "
+        f"TOPP-RA's timing exceeds the limits between grid points (by a slowdown of up to {float(ratio.max()):.4g}×) at "
         f"s={s:.6g} ({where(problem, s)}) after {refined.rounds} rounds of grid refinement "
         f"({refined.grid.size} points); slowed down uniformly by {needed:.4g}"
         + (f"; {advice}" if advice else "")
@@ -126,7 +131,7 @@ def _jerk_limited(problem: TimingProblem, start: float, grid: FloatArray, jerk: 
         needed *= max(k, 1.0)
         law = _round_to_period(law, max(k, 1.0), problem.period, len(problem.names))
         factor = law.factor
-    if needed > 1.0 + REPAIR_WARNING:
+    if needed > 1.0 + JERK_REPAIR_WARNING:
         warn(
             f"the jerk-limited timing exceeds the limits between its nodes; slowed down uniformly by {needed:.4g}"
         )
@@ -250,8 +255,9 @@ def time_parameterize_detailed(
         elif k <= 1.0 + 1e-9:
             break
         needed *= max(k, 1.0)
-        law = _round_to_period(law, k, period, len(problem.names))
-        measured = measure_law(problem, law)
+        slower = _round_to_period(law, k, period, len(problem.names))
+        measured = measure_stretched(problem, measured, slower, slower.duration / law.duration)
+        law = slower
     if refined is not None and needed > 1.0 + REPAIR_WARNING:
         warn(_repair_warning(problem, refined, needed))
     velocity, acceleration, torque_check = verify(problem, measured, start)

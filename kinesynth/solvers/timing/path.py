@@ -51,6 +51,11 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         return self._orders[order](path_positions)
 
     @property
+    def spline(self) -> PchipInterpolator | CubicSpline:
+        """The SciPy piecewise cubic (PCHIP, or the C² spline with ``smooth``); ``.c`` is (4, K-1, n)."""
+        return self._pchip
+
+    @property
     def dof(self) -> int:
         return int(self.points.shape[1])
 
@@ -63,10 +68,12 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
     def path_interval(self) -> np.ndarray:
         return np.array([0.0, self.length])
 
-    def evaluate(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """p, p', p'' (len(s), n) in one pass (Horner on the PCHIP pieces; right limits at waypoints)."""
+    def evaluate(self, s: FloatArray, left: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """p, p', p'' (len(s), n) in one pass (Horner on the PCHIP pieces; at a waypoint the right limits,
+        or with ``left`` the left limits)."""
         c = self._pchip.c
-        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)
+        side = "left" if left else "right"
+        i = np.clip(np.searchsorted(self.knots, s, side=side) - 1, 0, self.knots.size - 2)
         tau = (s - self.knots[i])[:, None]
         c0, c1, c2, c3 = c[0, i], c[1, i], c[2, i], c[3, i]
         p = ((c0 * tau + c1) * tau + c2) * tau + c3

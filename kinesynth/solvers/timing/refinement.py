@@ -1,19 +1,21 @@
 """Grid refinement: the limits enforced between TOPP-RA's grid points.
 
-TOPP-RA constrains the motion at its grid points only (step 3 of :mod:`kinesynth.solvers.timing`).
-Between two grid points the path acceleration s̈ = u is constant and x = ṡ² is linear in s, so the joint
-acceleration q̈ = p''(s) x + p'(s) u is a polynomial in s whose coefficients change with the path's
-third derivative (and jumps at waypoints inside the interval); where the path bends quickly it can
-exceed a limit well inside an interval whose ends are within it (TOPP-RA's discretisation error).
+TOPP-RA constrains the motion at its grid points and at a few collocation points inside each interval
+(step 3 of :mod:`kinesynth.solvers.timing`). Between them the path acceleration s̈ = u is constant and
+x = ṡ² is linear in s, so the joint acceleration q̈ = p''(s) x + p'(s) u is a polynomial in s whose
+coefficients change with the path's third derivative (and jump at waypoints inside the interval); where
+the path bends quickly, or a waypoint lies inside an interval (a long dense path), it can exceed a
+limit inside an interval whose constrained points are within it (TOPP-RA's discretisation error).
 
-Refinement removes that error instead of slowing the whole motion down: after each solve the motion is
-verified at the check points (:func:`~kinesynth.solvers.timing.verification.check_times`); every grid
-interval holding a point over a limit by more than ``REFINE_RTOL`` gets new grid points, the waypoints
-around the worst point (where p'' jumps) or else the worst point itself, and the interval's midpoint,
-and TOPP-RA runs again on the refined grid. As the interval shrinks, the excess inside it
-shrinks quadratically, so a few rounds suffice; what remains (at most ``REFINE_RTOL`` after convergence)
-is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds or at
-``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
+After the solve the motion is verified at the check points
+(:func:`~kinesynth.solvers.timing.verification.check_times`, vectorised). Only when some point would
+need a uniform slowdown of more than ``REFINE_RTOL`` do the failing grid intervals get new grid points
+(the waypoints around the worst point, where p'' jumps, or else the worst point itself, and the
+interval's midpoint) and TOPP-RA runs again on the refined grid: its controllable sets depend on every
+later stage, so the solve is repeated, but the grid is made finer only where it failed. As an interval
+shrinks, the excess inside it shrinks quadratically, so a round or two suffice; what remains (at most
+``REFINE_RTOL``) is removed by the uniform slowdown. Refinement stops after ``REFINE_ROUNDS`` rounds
+or at ``GRID_MAX_POINTS`` points; the caller warns if the remaining slowdown is large.
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ from kinesynth.solvers.timing.verification import Measured, measure_law
 
 FloatArray = NDArray[np.float64]
 
-#: Refine where a limit is exceeded by more than this (relative).
-REFINE_RTOL = 1e-4
+#: Refine where removing the excess would need a uniform slowdown by more than this (relative); a smaller
+#: one is applied silently (``REPAIR_WARNING`` of :mod:`kinesynth.solvers.timing.api`).
+REFINE_RTOL = 3e-3
 REFINE_ROUNDS = 8
 #: A new grid point keeps at least this fraction of its interval from both ends.
 MIN_SPLIT = 0.1
@@ -52,9 +55,12 @@ class Refined:
 
 
 def limit_ratios(problem: TimingProblem, m: Measured) -> FloatArray:
-    """Largest |value| / limit over joints and kinds (velocity, acceleration, torque) per check point."""
+    """Per check point, the uniform slowdown that would bring it within the limits: the largest of
+    |q̇| / v_max and sqrt(|q̈| / a_max) over joints (velocities scale as 1/k, accelerations as 1/k²) and of
+    |τ| / τ_max (a bound: torques scale as g + (τ − g)/k²)."""
     ratio = np.maximum(
-        np.max(np.abs(m.qd) / problem.velocity, axis=1), np.max(np.abs(m.qdd) / problem.acceleration, axis=1)
+        np.max(np.abs(m.qd) / problem.velocity, axis=1),
+        np.sqrt(np.max(np.abs(m.qdd) / problem.acceleration, axis=1)),
     )
     if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
         ratio = np.maximum(ratio, np.max(np.abs(m.gravity + m.dynamic) / problem.effort, axis=1))
