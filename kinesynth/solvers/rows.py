@@ -13,9 +13,10 @@ in a step ``dv`` of the QP's variables, linearised at one configuration:
 
 from __future__ import annotations
 
+import functools
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -56,9 +57,19 @@ def joint_limits(
     if sparse:
         A = sp.eye(k, width, k=first_column, format="csr")
         return RowBlock(A, low, up, names)
+    A, pattern = selection_rows(k, width, first_column)
+    return RowBlock(A, low, up, names, pattern=pattern)
+
+
+@functools.lru_cache(maxsize=64)
+def selection_rows(k: int, width: int, first_column: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows [0 I 0] that pick variables ``first_column``, ... of ``width``, and their pattern
+    (made once per layout, read-only: every block of that layout shares them)."""
     A = np.zeros((k, width))
     A[np.arange(k), first_column + np.arange(k)] = 1.0
-    return RowBlock(A, low, up, names, pattern=A != 0)
+    pattern = A != 0
+    A.flags.writeable = pattern.flags.writeable = False
+    return A, pattern
 
 
 # ------------------------------------------------------------------------------ collision distance
@@ -70,6 +81,49 @@ class ChainKinematics:
     support: np.ndarray  # (njoints, nv), 1.0 where the velocity column is a joint on the path to the root
     #: Velocity columns that move every collision geometry alike (a floating base): no distance changes.
     common: np.ndarray
+    #: :class:`ColumnTables` by the QP's velocity columns (bytes of the index array).
+    tables: dict[bytes, ColumnTables] = field(default_factory=dict, compare=False, repr=False)
+
+    def columns(self, columns: np.ndarray) -> ColumnTables:
+        """The tables of a QP over the velocity ``columns`` (made once per set of columns)."""
+        key = columns.tobytes()
+        found = self.tables.get(key)
+        if found is None:
+            support = self.support[:, columns]
+            row_pattern = ~self.common[columns]
+            support.flags.writeable = row_pattern.flags.writeable = False
+            found = self.tables[key] = ColumnTables(support, row_pattern, {})
+        return found
+
+
+@dataclass(frozen=True)
+class ColumnTables:
+    """For one set of QP columns: ``support`` restricted to them, and where a collision row may be
+    nonzero (``row_pattern``; its (rows, columns) broadcasts by row count in ``patterns``)."""
+
+    support: np.ndarray
+    row_pattern: np.ndarray
+    patterns: dict[int, np.ndarray]
+
+    def pattern(self, rows: int) -> np.ndarray:
+        if rows not in self.patterns:
+            self.patterns[rows] = np.broadcast_to(self.row_pattern, (rows, len(self.row_pattern)))
+        return self.patterns[rows]
+
+
+#: Row names "collision:link_a|link_b" of every pair, by the robot's pair-name tuple (kept alive here).
+_PAIR_ROW_NAMES: dict[int, tuple[tuple[tuple[str, str], ...], tuple[str, ...]]] = {}
+
+
+def pair_row_names(pair_names: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
+    """ "collision:a|b" for each pair of ``pair_names`` (made once per pair-name tuple)."""
+    found = _PAIR_ROW_NAMES.get(id(pair_names))
+    if found is None or found[0] is not pair_names:
+        if len(_PAIR_ROW_NAMES) >= 64:
+            _PAIR_ROW_NAMES.clear()
+        found = (pair_names, tuple(f"collision:{'|'.join(pair)}" for pair in pair_names))
+        _PAIR_ROW_NAMES[id(pair_names)] = found
+    return found[1]
 
 
 _CHAINS: weakref.WeakKeyDictionary[Robot, ChainKinematics] = weakref.WeakKeyDictionary()
@@ -121,7 +175,7 @@ def distance_jacobian(
     jacobian = robot.data.J[:, columns]
     kinematics = chain_kinematics(robot)
     joints = kinematics.geometry_joint[distances.pairs[pairs]]
-    support = kinematics.support[:, columns]
+    support = kinematics.columns(columns).support
     point1, point2, normal = distances.witnesses(pairs)
     linear = normal @ jacobian[:3]
     rows = (linear + cross(point2, normal) @ jacobian[3:]) * support[joints[:, 1]]
@@ -150,7 +204,6 @@ def collision_distance(
     the columns that move every body alike.
     """
     near = np.flatnonzero(distances.distance < activation)
-    row_pattern = ~chain_kinematics(robot).common[columns]
     size = max(slots, len(near))
     A, lower = np.zeros((size, len(columns))), np.full(size, -np.inf)
     if len(near):
@@ -160,8 +213,10 @@ def collision_distance(
         lower[: len(near)] = np.minimum(
             pair_margins[near] + buffer - distances.distance[near], np.minimum(max_push, reach)
         )
-    names = [f"collision:{'|'.join(distances.pair_names[k])}" for k in near] + ["unused"] * (size - len(near))
-    return RowBlock(A, lower, np.inf, names, soft=True, pattern=np.broadcast_to(row_pattern, A.shape))
+    pair_names = pair_row_names(distances.pair_names)
+    names = tuple([pair_names[k] for k in near.tolist()] + ["unused"] * (size - len(near)))
+    pattern = chain_kinematics(robot).columns(columns).pattern(size)
+    return RowBlock(A, lower, np.inf, names, soft=True, pattern=pattern)
 
 
 # ----------------------------------------------------------------------------------- fixed frames

@@ -7,7 +7,8 @@ patterns, never from where a caller put them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -20,15 +21,23 @@ Matrix = np.ndarray | sp.spmatrix | sp.sparray
 def expand_names(names: str | Sequence[str], rows: int) -> tuple[str, ...]:
     """One name a row: a sequence of ``rows`` names, or one family name expanded to ``name[i]``."""
     if isinstance(names, str):
-        return tuple(f"{names}[{i}]" for i in range(rows))
-    out = tuple(names)
+        return family_names(names, rows)
+    out = names if type(names) is tuple else tuple(names)
     if len(out) != rows:
         raise InvalidInputError(f"a row block of {rows} rows needs {rows} names, got {len(out)}")
     return out
 
 
+@functools.lru_cache(maxsize=256)
+def family_names(family: str, rows: int) -> tuple[str, ...]:
+    """``family[0]``, ``family[1]``, ... (made once per family and size)."""
+    return tuple(f"{family}[{i}]" for i in range(rows))
+
+
 def bounds_vector(value: float | np.ndarray, rows: int, name: str) -> np.ndarray:
     """A row block's ``lower`` or ``upper``: one number a row (a scalar applies to every row)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (rows,):
+        return value  # the common case, checked without a copy
     if np.ndim(value) == 0:
         return np.full(rows, float(value))
     vector = np.asarray(value, dtype=float)
@@ -47,11 +56,12 @@ class RowBlock:
 
     ``A`` is a dense ndarray or a scipy.sparse matrix (m, n). For a dense ``A``, ``pattern`` (a boolean
     (m, n) mask, default all True) says where its entries may be nonzero on any call with this shape;
-    a sparse ``A``'s pattern is its stored structure (explicit zeros included). Treat a block as
-    immutable once made.
+    it may be given as a function that makes the mask, called when a backend first needs it (DAQP
+    never does). A sparse ``A``'s pattern is its stored structure (explicit zeros included). Treat a
+    block as immutable once made.
     """
 
-    __slots__ = ("A", "_key", "lower", "names", "pattern", "soft", "upper")
+    __slots__ = ("A", "_key", "_pattern", "lower", "names", "soft", "upper")
 
     def __init__(
         self,
@@ -60,21 +70,38 @@ class RowBlock:
         upper: float | np.ndarray,
         names: str | Sequence[str],
         soft: bool = False,
-        pattern: np.ndarray | None = None,
+        pattern: np.ndarray | Callable[[], np.ndarray] | None = None,
     ) -> None:
-        matrix = A.tocsr() if sp.issparse(A) else np.asarray(A, dtype=float)
+        if type(A) is np.ndarray and A.dtype == np.float64:
+            matrix = A
+        else:
+            matrix = A.tocsr() if sp.issparse(A) else np.asarray(A, dtype=float)
         if matrix.ndim != 2:
             raise InvalidInputError(f"a row block's A must be 2-D, got shape {matrix.shape}")
         m = matrix.shape[0]
-        if pattern is not None and (sp.issparse(matrix) or np.shape(pattern) != matrix.shape):
+        if pattern is not None and sp.issparse(matrix):
             raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
         self.A = matrix
         self.lower = bounds_vector(lower, m, "lower")
         self.upper = bounds_vector(upper, m, "upper")
         self.names = expand_names(names, m)
         self.soft = bool(soft)
-        self.pattern = None if pattern is None else np.asarray(pattern, dtype=bool)
+        self._pattern = pattern if pattern is None or callable(pattern) else self.checked_pattern(pattern)
         self._key: bytes | None = None
+
+    def checked_pattern(self, pattern: np.ndarray) -> np.ndarray:
+        """``pattern`` as a boolean mask of A's shape."""
+        mask = pattern if type(pattern) is np.ndarray and pattern.dtype == bool else np.asarray(pattern, bool)
+        if mask.shape != self.A.shape:
+            raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
+        return mask
+
+    @property
+    def pattern(self) -> np.ndarray | None:
+        """Where a dense A may be nonzero (None: everywhere)."""
+        if callable(self._pattern):
+            self._pattern = self.checked_pattern(self._pattern())
+        return self._pattern
 
     def __repr__(self) -> str:
         kind = "sparse" if self.sparse else "dense"

@@ -10,6 +10,7 @@ import ctypes
 
 import daqp
 import numpy as np
+import scipy.sparse as sp
 
 from kinesynth.solvers.qp.problem import QPProblem
 from kinesynth.solvers.qp.raw import RawSolution
@@ -22,44 +23,67 @@ DAQP_PRIMAL_TOLERANCE = 1e-9
 DAQP_ACTIVE, DAQP_LOWER, DAQP_EQUALITY = 1, 2, 5
 DAQP_INFEASIBLE = -1
 INFINITE = 1e30
+#: DAQP's integer type for the senses (a C int).
+SENSE_DTYPE = np.dtype(ctypes.c_int)
 
 
 class DAQPWorkspace:
     """The warm-start state of DAQP for one problem shape: the rows active at the last solve, and which of
-    them at their lower bound (a negative multiplier, in DAQP's sign convention)."""
+    them at their lower bound (a negative multiplier, in DAQP's sign convention); and the bound and
+    sense arrays, allocated once and rewritten in place at every solve."""
 
     def __init__(self, problem: QPProblem) -> None:
         self.shape = problem.shape
-        self._active = np.zeros(problem.m, dtype=bool)
-        self._lower = np.zeros(problem.m, dtype=bool)
+        m = problem.m
+        self._active = np.zeros(m, dtype=bool)
+        self._lower = np.zeros(m, dtype=bool)
+        self._bounds = np.empty((2, m))
+        self._sense = np.empty(m, dtype=SENSE_DTYPE)
         self.solves = 0
 
-    def solve(self, problem: QPProblem) -> RawSolution:
-        lower = np.maximum(problem.lower, -INFINITE)
-        upper = np.minimum(problem.upper, INFINITE)
+    def senses(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """DAQP's sense of each row: equalities, and the last solve's active set as the warm start."""
         equality = np.abs(upper - lower) <= 1e-12
-        sense = np.zeros(len(lower), dtype=ctypes.c_int)
+        sense = self._sense
+        sense.fill(0)
         sense[equality] = DAQP_EQUALITY
-        warm = ~equality & self._active
+        warm = self._active & ~equality
         sense[warm] = DAQP_ACTIVE
         sense[warm & self._lower] |= DAQP_LOWER
-        P = problem.P.toarray() if problem.sparse and hasattr(problem.P, "toarray") else problem.P
-        A = problem.A.toarray() if problem.sparse else problem.A
+        return sense
+
+    def solve(self, problem: QPProblem) -> RawSolution:
+        lower = np.maximum(problem.lower, -INFINITE, out=self._bounds[0])
+        upper = np.minimum(problem.upper, INFINITE, out=self._bounds[1])
         x, _, exitflag, info = daqp.solve(
-            np.ascontiguousarray(P, dtype=float),
-            np.ascontiguousarray(problem.q),
-            np.ascontiguousarray(A, dtype=float),
-            np.ascontiguousarray(upper),
-            np.ascontiguousarray(lower),
-            sense,
+            dense(problem.P),
+            contiguous(problem.q),
+            dense(problem.A),
+            upper,
+            lower,
+            self.senses(lower, upper),
             primal_tol=DAQP_PRIMAL_TOLERANCE,
         )
         self.solves += 1
         iterations = int(info["iterations"])
-        if exitflag > 0:
-            y = np.asarray(info["lam"], dtype=float).copy()
+        if exitflag > 0:  # daqp.solve returns arrays of its own: no copies needed
+            y = np.asarray(info["lam"], dtype=float)
             self._active, self._lower = y != 0, y < 0
-            return RawSolution(np.asarray(x, dtype=float).copy(), y, Status.SOLVED, iterations)
+            return RawSolution(np.asarray(x, dtype=float), y, Status.SOLVED, iterations)
         self._active[:] = self._lower[:] = False
         status = Status.INFEASIBLE if exitflag == DAQP_INFEASIBLE else Status.FAILED
         return RawSolution.unsolved(self.shape, status, iterations)
+
+
+def contiguous(array: np.ndarray) -> np.ndarray:
+    """``array`` as writable C-contiguous float64 (DAQP's typed memoryviews refuse read-only buffers);
+    itself when it already is."""
+    flags = array.flags
+    if array.dtype == np.float64 and flags.c_contiguous and flags.writeable:
+        return array
+    return np.array(array, dtype=float, order="C")
+
+
+def dense(matrix) -> np.ndarray:
+    """A dense or sparse matrix as a C-contiguous float64 array."""
+    return contiguous(matrix.toarray() if sp.issparse(matrix) else matrix)

@@ -6,6 +6,8 @@ constraints and the rows of an infeasibility certificate are reported by name.
 
 from __future__ import annotations
 
+import functools
+import itertools
 from collections.abc import Sequence
 from functools import cached_property
 
@@ -70,6 +72,8 @@ class QPProblem:
     def A(self) -> Matrix:
         """The stacked constraint matrix: dense, or CSC with every pattern entry stored."""
         if not self.sparse:
+            if len(self.blocks) == 1:  # blocks are immutable: no copy
+                return self.blocks[0].A
             return np.vstack([b.A for b in self.blocks]) if self.blocks else np.zeros((0, self.n))
         parts = [b.A if b.sparse else dense_as_sparse(b.A, b.mask()) for b in self.blocks]
         matrix = sp.vstack(parts, format="csc") if parts else sp.csc_matrix((0, self.n))
@@ -82,24 +86,22 @@ class QPProblem:
 
     @cached_property
     def lower(self) -> np.ndarray:
-        return np.concatenate([b.lower for b in self.blocks]) if self.blocks else np.zeros(0)
+        return stacked([b.lower for b in self.blocks])
 
     @cached_property
     def upper(self) -> np.ndarray:
-        return np.concatenate([b.upper for b in self.blocks]) if self.blocks else np.zeros(0)
+        return stacked([b.upper for b in self.blocks])
 
     @cached_property
     def names(self) -> tuple[str, ...]:
-        return tuple(name for b in self.blocks for name in b.names)
+        if len(self.blocks) == 1:
+            return self.blocks[0].names
+        return tuple(itertools.chain.from_iterable(b.names for b in self.blocks))
 
     @cached_property
     def soft(self) -> np.ndarray:
         """True at the rows of soft blocks."""
-        return (
-            np.concatenate([np.full(b.shape[0], b.soft) for b in self.blocks])
-            if self.blocks
-            else np.zeros(0, bool)
-        )
+        return np.repeat([b.soft for b in self.blocks], [b.shape[0] for b in self.blocks]).astype(bool)
 
     @cached_property
     def P_upper(self) -> Matrix:
@@ -134,16 +136,10 @@ class QPProblem:
         if not self.m:
             return ()
         values = self.A @ x
-        at_bound = (np.abs(values - self.lower) < BOUND_TOLERANCE) | (
-            np.abs(values - self.upper) < BOUND_TOLERANCE
-        )
-        rows = np.flatnonzero(at_bound & (np.abs(y) > MULTIPLIER_TOLERANCE))
-        starts = self.block_starts
-        blocks = np.searchsorted(starts, rows, side="right") - 1
-        names = (
-            self.blocks[b].names[r - starts[b]] for r, b in zip(rows.tolist(), blocks.tolist(), strict=True)
-        )
-        return tuple(dict.fromkeys(names))
+        gap = np.minimum(np.abs(values - self.lower), np.abs(values - self.upper))
+        rows = np.flatnonzero((gap < BOUND_TOLERANCE) & (np.abs(y) > MULTIPLIER_TOLERANCE)).tolist()
+        names = self.names
+        return tuple(dict.fromkeys([names[r] for r in rows]))
 
     @cached_property
     def block_starts(self) -> list[int]:
@@ -158,24 +154,24 @@ class QPProblem:
         curvature: float,
         relaxed: tuple[str, ...],
     ) -> QPProblem:
-        """:meth:`elastic` of a dense problem, as one dense block [[A, C], [0, I]] (C: the slack coupling)."""
+        """:meth:`elastic` of a dense problem, as one dense block [[A, C], [0, I]] (C: the slack coupling),
+        written into arrays allocated once (the pattern is made only for backends that ask for it)."""
         (m, n), k = self.shape, len(soft_rows)
+        slacks = n + np.arange(k)
         A = np.zeros((m + k, n + k))
         A[:m, :n] = self.A
-        A[soft_rows, n + np.arange(k)] = sign
-        A[m + np.arange(k), n + np.arange(k)] = 1.0
-        mask = np.zeros((m + k, n + k), dtype=bool)
-        mask[:m, :n] = self.A_mask
-        mask[soft_rows, n + np.arange(k)] = True
-        mask[m + np.arange(k), n + np.arange(k)] = True
+        A[soft_rows, slacks] = sign
+        A[m + np.arange(k), slacks] = 1.0
         P = np.zeros((n + k, n + k))
         P[:n, :n] = self.P
-        P[n + np.arange(k), n + np.arange(k)] = curvature
-        names = self.names + tuple(f"slack:{name}" for name in relaxed)
-        lower = np.concatenate([self.lower, np.zeros(k)])
-        upper = np.concatenate([self.upper, np.full(k, np.inf)])
-        block = RowBlock(A, lower, upper, names, pattern=mask)
-        q = np.concatenate([self.q, np.full(k, penalty)])
+        P[slacks, slacks] = curvature
+        lower, upper = np.empty(m + k), np.empty(m + k)
+        lower[:m], lower[m:] = self.lower, 0.0
+        upper[:m], upper[m:] = self.upper, np.inf
+        q = np.empty(n + k)
+        q[:n], q[n:] = self.q, penalty
+        names = self.names + slack_names(relaxed)
+        block = RowBlock(A, lower, upper, names, pattern=functools.partial(elastic_mask, self, soft_rows))
         return QPProblem(P, q, [block], relaxed=relaxed, primal=n)
 
     def certificate_rows(self, certificate: np.ndarray, relative: float = 1e-6) -> tuple[str, ...]:
@@ -203,11 +199,13 @@ class QPProblem:
         """
         soft_rows = np.flatnonzero(self.soft)
         k, n = len(soft_rows), self.n
-        two_sided = np.isfinite(self.lower[soft_rows]) & np.isfinite(self.upper[soft_rows])
-        if np.any(two_sided):
+        finite_lower = np.isfinite(self.lower[soft_rows])
+        two_sided = finite_lower & np.isfinite(self.upper[soft_rows])
+        if two_sided.any():
             raise InvalidInputError(f"soft row {self.names[soft_rows[two_sided][0]]!r} must be one-sided")
-        sign = np.where(np.isfinite(self.lower[soft_rows]), 1.0, -1.0)
-        relaxed = tuple(self.names[i] for i in soft_rows)
+        sign = np.where(finite_lower, 1.0, -1.0)
+        names = self.names
+        relaxed = tuple([names[i] for i in soft_rows.tolist()])
         if not self.sparse:
             return self.dense_elastic(soft_rows, sign, float(penalty), float(curvature), relaxed)
         blocks, used = [], 0
@@ -215,13 +213,8 @@ class QPProblem:
             m = block.shape[0] if block.soft else 0
             blocks.append(widened(block, k, used, sign[used : used + m]))
             used += m
-        slack_names = tuple(f"slack:{self.names[i]}" for i in soft_rows)
-        if self.sparse:
-            identity = sp.hstack([sp.csr_matrix((k, n)), sp.identity(k, format="csr")], format="csr")
-            blocks.append(RowBlock(identity, 0.0, np.inf, slack_names))
-        else:
-            identity = np.hstack([np.zeros((k, n)), np.eye(k)])
-            blocks.append(RowBlock(identity, 0.0, np.inf, slack_names, pattern=identity != 0))
+        identity = sp.hstack([sp.csr_matrix((k, n)), sp.identity(k, format="csr")], format="csr")
+        blocks.append(RowBlock(identity, 0.0, np.inf, slack_names(relaxed)))
         if sp.issparse(self.P):
             P = sp.block_diag([self.P, curvature * sp.identity(k)], format="csc")
         else:
@@ -230,6 +223,28 @@ class QPProblem:
             P[n + np.arange(k), n + np.arange(k)] = curvature
         q = np.concatenate([self.q, np.full(k, float(penalty))])
         return QPProblem(P, q, blocks, relaxed=relaxed, primal=n)
+
+
+def stacked(vectors: list[np.ndarray]) -> np.ndarray:
+    """The blocks' vectors end to end (a single block's own vector: blocks are immutable)."""
+    if len(vectors) == 1:
+        return vectors[0]
+    return np.concatenate(vectors) if vectors else np.zeros(0)
+
+
+def elastic_mask(problem: QPProblem, soft_rows: np.ndarray) -> np.ndarray:
+    """Where the dense elastic block [[A, C], [0, I]] of ``problem`` may be nonzero."""
+    (m, n), k = problem.shape, len(soft_rows)
+    mask = np.zeros((m + k, n + k), dtype=bool)
+    mask[:m, :n] = problem.A_mask
+    mask[soft_rows, n + np.arange(k)] = True
+    mask[m + np.arange(k), n + np.arange(k)] = True
+    return mask
+
+
+def slack_names(relaxed: tuple[str, ...]) -> tuple[str, ...]:
+    """The names of the slack rows s ≥ 0 of the ``relaxed`` rows."""
+    return tuple(["slack:" + name for name in relaxed])
 
 
 def widened(block: RowBlock, k: int, first: int, signs: np.ndarray) -> RowBlock:
