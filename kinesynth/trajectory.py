@@ -194,7 +194,42 @@ def linear_interpolate(times: FloatArray, values: FloatArray, q: FloatArray) -> 
 # ----------------------------------------------------------------------------------------------------
 # Trajectory
 # ----------------------------------------------------------------------------------------------------
-class Trajectory:
+class JointTimeline:
+    """What a trajectory and a keyframe motion share: strictly increasing times (s) over named joints,
+    and the counts and spans that follow from them (``_times`` and ``_names`` are set by the class)."""
+
+    __slots__ = ()
+    _times: FloatArray
+    _names: tuple[str, ...]
+
+    @property
+    def times(self) -> FloatArray:
+        """The times in seconds, read-only: a trajectory's samples (T,), a motion's keyframes (K,)."""
+        return self._times
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names (n), a fresh list."""
+        return list(self._names)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self._names)
+
+    @property
+    def start_time(self) -> float:
+        return float(self._times[0])
+
+    @property
+    def end_time(self) -> float:
+        return float(self._times[-1])
+
+    @property
+    def duration(self) -> float:
+        return self.end_time - self.start_time
+
+
+class Trajectory(JointTimeline):
     """Joint positions sampled at strictly increasing times; immutable (arrays are read-only).
 
     A timed trajectory (``time_parameterize``) also carries its timing law's exact ``velocities`` and
@@ -235,39 +270,13 @@ class Trajectory:
 
     # --- properties ---------------------------------------------------------------------------------
     @property
-    def times(self) -> FloatArray:
-        """Sample times (T,) in seconds, read-only."""
-        return self._times
-
-    @property
     def positions(self) -> FloatArray:
         """Joint positions (T, n), read-only."""
         return self._positions
 
     @property
-    def joint_names(self) -> list[str]:
-        """Joint names (n), a fresh list."""
-        return list(self._names)
-
-    @property
     def n_samples(self) -> int:
         return int(self._times.size)
-
-    @property
-    def n_joints(self) -> int:
-        return len(self._names)
-
-    @property
-    def start_time(self) -> float:
-        return float(self._times[0])
-
-    @property
-    def end_time(self) -> float:
-        return float(self._times[-1])
-
-    @property
-    def duration(self) -> float:
-        return self.end_time - self.start_time
 
     def __repr__(self) -> str:
         shown = ", ".join(map(repr, self._names[:3])) + (", ..." if self.n_joints > 3 else "")

@@ -21,6 +21,7 @@ from scipy.interpolate import CubicSpline
 from kinesynth.errors import InvalidInputError
 from kinesynth.trajectory import (
     FloatArray,
+    JointTimeline,
     Trajectory,
     check_query_times,
     linear_interpolate,
@@ -53,7 +54,7 @@ def minimum_jerk_blend(tau: ArrayLike) -> FloatArray:
     return _blend(phase)
 
 
-class KeyframeMotion:
+class KeyframeMotion(JointTimeline):
     """Postures (K, n) at strictly increasing times (K,), K >= 2, and an interpolation kind."""
 
     __slots__ = ("_interpolation", "_names", "_postures", "_spline", "_times")
@@ -103,18 +104,9 @@ class KeyframeMotion:
         return Trajectory(self._times, self._postures, self._names)
 
     @property
-    def times(self) -> FloatArray:
-        """Keyframe times (K,) in seconds, read-only."""
-        return self._times
-
-    @property
     def postures(self) -> FloatArray:
         """Keyframe postures (K, n), read-only."""
         return self._postures
-
-    @property
-    def joint_names(self) -> list[str]:
-        return list(self._names)
 
     @property
     def interpolation(self) -> str:
@@ -123,22 +115,6 @@ class KeyframeMotion:
     @property
     def n_keyframes(self) -> int:
         return int(self._times.size)
-
-    @property
-    def n_joints(self) -> int:
-        return len(self._names)
-
-    @property
-    def start_time(self) -> float:
-        return float(self._times[0])
-
-    @property
-    def end_time(self) -> float:
-        return float(self._times[-1])
-
-    @property
-    def duration(self) -> float:
-        return self.end_time - self.start_time
 
     def __repr__(self) -> str:
         return (

@@ -25,31 +25,28 @@ DAQP_INFEASIBLE = -1
 INFINITE = 1e30
 #: DAQP's integer type for the senses (a C int).
 SENSE_DTYPE = np.dtype(ctypes.c_int)
+#: The warm-start sense of a row by the sign of its multiplier (−1, 0, 1): at its lower bound, free, at
+#: its upper bound.
+WARM_SENSE = np.array([DAQP_ACTIVE | DAQP_LOWER, 0, DAQP_ACTIVE], dtype=SENSE_DTYPE)
 
 
 class DAQPWorkspace:
     """The warm-start state of DAQP for one problem shape: the rows active at the last solve, and which of
-    them at their lower bound (a negative multiplier, in DAQP's sign convention); and the bound and
-    sense arrays, allocated once and rewritten in place at every solve."""
+    them at their lower bound (a negative multiplier, in DAQP's sign convention), as DAQP senses; and the
+    bound arrays, allocated once and rewritten in place at every solve."""
 
     def __init__(self, problem: QPProblem) -> None:
         self.shape = problem.shape
         m = problem.m
-        self._active = np.zeros(m, dtype=bool)
-        self._lower = np.zeros(m, dtype=bool)
+        #: The senses the next solve starts from: the last solve's active set, at which bound.
+        self._warm = np.zeros(m, dtype=SENSE_DTYPE)
         self._bounds = np.empty((2, m))
-        self._sense = np.empty(m, dtype=SENSE_DTYPE)
         self.solves = 0
 
     def senses(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
         """DAQP's sense of each row: equalities, and the last solve's active set as the warm start."""
-        equality = np.abs(upper - lower) <= 1e-12
-        sense = self._sense
-        sense.fill(0)
-        sense[equality] = DAQP_EQUALITY
-        warm = self._active & ~equality
-        sense[warm] = DAQP_ACTIVE
-        sense[warm & self._lower] |= DAQP_LOWER
+        sense = self._warm.copy()
+        sense[np.abs(upper - lower) <= 1e-12] = DAQP_EQUALITY
         return sense
 
     def solve(self, problem: QPProblem) -> RawSolution:
@@ -68,9 +65,10 @@ class DAQPWorkspace:
         iterations = int(info["iterations"])
         if exitflag > 0:  # daqp.solve returns arrays of its own: no copies needed
             y = np.asarray(info["lam"], dtype=float)
-            self._active, self._lower = y != 0, y < 0
+            # active (y ≠ 0), and at the lower bound when y < 0: sign −1, 0, 1 -> sense 3, 0, 1
+            self._warm = WARM_SENSE[np.sign(y).astype(np.intp) + 1]
             return RawSolution(np.asarray(x, dtype=float), y, Status.SOLVED, iterations)
-        self._active[:] = self._lower[:] = False
+        self._warm = np.zeros(self.shape[0], dtype=SENSE_DTYPE)
         status = Status.INFEASIBLE if exitflag == DAQP_INFEASIBLE else Status.FAILED
         return RawSolution.unsolved(self.shape, status, iterations)
 

@@ -135,11 +135,11 @@ class QPProblem:
         """Names of the rows at a bound with a nonzero multiplier, each once, in row order."""
         if not self.m:
             return ()
-        values = self.A @ x
-        gap = np.minimum(np.abs(values - self.lower), np.abs(values - self.upper))
-        rows = np.flatnonzero((gap < BOUND_TOLERANCE) & (np.abs(y) > MULTIPLIER_TOLERANCE)).tolist()
+        rows = np.flatnonzero(np.abs(y) > MULTIPLIER_TOLERANCE)  # first the rows with a multiplier,
+        values = (self.A @ x)[rows] if self.sparse else self.A[rows] @ x  # then those of them at a bound
+        gap = np.minimum(np.abs(values - self.lower[rows]), np.abs(values - self.upper[rows]))
         names = self.names
-        return tuple(dict.fromkeys([names[r] for r in rows]))
+        return tuple(dict.fromkeys([names[r] for r in rows[gap < BOUND_TOLERANCE].tolist()]))
 
     @cached_property
     def block_starts(self) -> list[int]:
