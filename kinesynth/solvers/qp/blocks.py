@@ -61,7 +61,7 @@ class RowBlock:
     block as immutable once made.
     """
 
-    __slots__ = ("A", "_key", "_pattern", "lower", "names", "soft", "upper")
+    __slots__ = ("A", "_key", "_pattern", "lower", "names", "shape", "soft", "sparse", "upper")
 
     def __init__(
         self,
@@ -73,15 +73,20 @@ class RowBlock:
         pattern: np.ndarray | Callable[[], np.ndarray] | None = None,
     ) -> None:
         if type(A) is np.ndarray and A.dtype == np.float64:
-            matrix = A
+            matrix, sparse = A, False
+        elif sp.issparse(A):
+            matrix, sparse = A.tocsr(), True
         else:
-            matrix = A.tocsr() if sp.issparse(A) else np.asarray(A, dtype=float)
+            matrix, sparse = np.asarray(A, dtype=float), False
         if matrix.ndim != 2:
             raise InvalidInputError(f"a row block's A must be 2-D, got shape {matrix.shape}")
         m = matrix.shape[0]
-        if pattern is not None and sp.issparse(matrix):
+        if pattern is not None and sparse:
             raise InvalidInputError("a pattern is given for dense blocks only, with the shape of A")
         self.A = matrix
+        #: (m, n), and whether A is a scipy.sparse matrix (set once: blocks are immutable).
+        self.shape: tuple[int, int] = matrix.shape
+        self.sparse = sparse
         self.lower = bounds_vector(lower, m, "lower")
         self.upper = bounds_vector(upper, m, "upper")
         self.names = expand_names(names, m)
@@ -106,14 +111,6 @@ class RowBlock:
     def __repr__(self) -> str:
         kind = "sparse" if self.sparse else "dense"
         return f"RowBlock({self.shape[0]}×{self.shape[1]} {kind}, {'soft' if self.soft else 'hard'}, {self.names[:2]}...)"
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.A.shape
-
-    @property
-    def sparse(self) -> bool:
-        return sp.issparse(self.A)
 
     def mask(self) -> np.ndarray:
         """The dense pattern as a boolean (m, n) array (all True when none was given)."""

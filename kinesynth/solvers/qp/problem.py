@@ -9,7 +9,6 @@ from __future__ import annotations
 import functools
 import itertools
 from collections.abc import Sequence
-from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -21,6 +20,22 @@ from kinesynth.solvers.qp.blocks import Matrix, RowBlock, pattern_digest
 BOUND_TOLERANCE = 1e-6
 #: ... and active when, in addition, its multiplier exceeds this.
 MULTIPLIER_TOLERANCE = 1e-9
+
+
+class cached:
+    """``functools.cached_property`` without the lock Python 3.11 takes on every first read: a problem
+    is made and read by one thread, and its stacked data are read once or twice per SQP step."""
+
+    def __init__(self, function) -> None:
+        self.function = function
+        self.name = function.__name__
+        self.__doc__ = function.__doc__
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        value = instance.__dict__[self.name] = self.function(instance)
+        return value
 
 
 class QPProblem:
@@ -39,7 +54,8 @@ class QPProblem:
         relaxed: tuple[str, ...] = (),
         primal: int | None = None,
     ) -> None:
-        self.P = P.tocsc() if sp.issparse(P) else np.asarray(P, dtype=float)
+        dense_P = type(P) is np.ndarray and P.dtype == np.float64
+        self.P = P if dense_P else P.tocsc() if sp.issparse(P) else np.asarray(P, dtype=float)
         self.q = np.asarray(q, dtype=float)
         self.blocks = tuple(blocks)
         n = self.q.shape[0]
@@ -53,14 +69,14 @@ class QPProblem:
         self.relaxed = relaxed
         self.primal = n if primal is None else primal
         #: Whether any block (or P) is sparse: the stacked A is then a CSC matrix.
-        self.sparse = sp.issparse(self.P) or any(block.sparse for block in self.blocks)
+        self.sparse = (not dense_P and sp.issparse(self.P)) or any(block.sparse for block in self.blocks)
 
     # ------------------------------------------------------------------------------ stacked data
     @property
     def n(self) -> int:
         return self.q.shape[0]
 
-    @cached_property
+    @cached
     def m(self) -> int:
         return sum(block.shape[0] for block in self.blocks)
 
@@ -68,7 +84,7 @@ class QPProblem:
     def shape(self) -> tuple[int, int]:
         return self.m, self.n
 
-    @cached_property
+    @cached
     def A(self) -> Matrix:
         """The stacked constraint matrix: dense, or CSC with every pattern entry stored."""
         if not self.sparse:
@@ -79,38 +95,38 @@ class QPProblem:
         matrix = sp.vstack(parts, format="csc") if parts else sp.csc_matrix((0, self.n))
         return canonical(matrix)
 
-    @cached_property
+    @cached
     def A_mask(self) -> np.ndarray:
         """Where the dense stacked A may be nonzero (dense problems)."""
         return np.vstack([b.mask() for b in self.blocks]) if self.blocks else np.zeros((0, self.n), bool)
 
-    @cached_property
+    @cached
     def lower(self) -> np.ndarray:
         return stacked([b.lower for b in self.blocks])
 
-    @cached_property
+    @cached
     def upper(self) -> np.ndarray:
         return stacked([b.upper for b in self.blocks])
 
-    @cached_property
+    @cached
     def names(self) -> tuple[str, ...]:
         if len(self.blocks) == 1:
             return self.blocks[0].names
         return tuple(itertools.chain.from_iterable(b.names for b in self.blocks))
 
-    @cached_property
+    @cached
     def soft(self) -> np.ndarray:
         """True at the rows of soft blocks."""
         return np.repeat([b.soft for b in self.blocks], [b.shape[0] for b in self.blocks]).astype(bool)
 
-    @cached_property
+    @cached
     def P_upper(self) -> Matrix:
         """The upper triangle of P (what OSQP reads): CSC with its pattern stored (sparse problems), or dense."""
         if self.sparse:
             return canonical(sp.triu(sp.csc_matrix(self.P), format="csc"))
         return np.triu(self.P)
 
-    @cached_property
+    @cached
     def P_mask(self) -> np.ndarray:
         """Where a dense P's upper triangle may be nonzero: its nonzeros and the diagonal."""
         return np.triu(self.P != 0) | np.eye(self.n, dtype=bool)
@@ -141,7 +157,7 @@ class QPProblem:
         names = self.names
         return tuple(dict.fromkeys([names[r] for r in rows[gap < BOUND_TOLERANCE].tolist()]))
 
-    @cached_property
+    @cached
     def block_starts(self) -> list[int]:
         """The first row of each block."""
         return np.cumsum([0] + [block.shape[0] for block in self.blocks]).tolist()
