@@ -30,7 +30,14 @@ from scipy.interpolate import CubicSpline
 
 from kinesynth.errors import InvalidInputError, TrajectoryFileError
 from kinesynth.io import atomic_write
-from kinesynth.validation import as_float_array, check_choice, check_nonnegative, check_positive, describe
+from kinesynth.validation import (
+    as_float_array,
+    check_choice,
+    check_finite,
+    check_nonnegative,
+    check_positive,
+    describe,
+)
 
 __all__ = ["INTERPOLATION_KINDS", "Trajectory", "uniform_times"]
 
@@ -119,13 +126,11 @@ def validate_positions(
             f"{field} must have shape {expected} (one row per {item}, one column per joint) to match "
             f"times of shape {times.shape} and {len(names)} joint_names, got shape {p.shape}"
         )
-    bad = np.argwhere(~np.isfinite(p))
-    if bad.size:
-        i, j = (int(k) for k in bad[0])
-        raise InvalidInputError(
-            f"{field}[{i}, {j}] ({item} {i} at t={_num(times[i])}, joint {names[j]!r}) is {_num(p[i, j])}; "
-            f"{field} must be finite"
-        )
+    check_finite(
+        p,
+        field,
+        context=lambda index: f"{item} {index[0]} at t={_num(times[index[0]])}, joint {names[index[1]]!r}",
+    )
     return p
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -90,8 +90,14 @@ def check_shape(array: FloatArray, name: str, shape: tuple[int | None, ...] | No
             raise InvalidInputError(f"{name} must have shape {wanted}, got shape {array.shape}")
 
 
-def check_finite(array: FloatArray, name: str, labels: Sequence[str] | None = None) -> None:
-    """Raise at the first non-finite entry of ``array``, naming its index (and label of the last axis)."""
+def check_finite(
+    array: FloatArray,
+    name: str,
+    labels: Sequence[str] | None = None,
+    context: Callable[[tuple[int, ...]], str] | None = None,
+) -> None:
+    """Raise at the first non-finite entry of ``array``, naming its index and, in parentheses, what
+    ``context(index)`` says of it (default: the joint ``labels`` name the last axis by)."""
     if array.ndim == 1 and array.size <= SMALL:
         if all(map(math.isfinite, array.tolist())):
             return
@@ -99,7 +105,10 @@ def check_finite(array: FloatArray, name: str, labels: Sequence[str] | None = No
         return
     index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
     where = f"{name}[{', '.join(map(str, index))}]" if index else name
-    label = f" (joint {labels[index[-1]]!r})" if labels is not None and index else ""
+    if context is not None:
+        label = f" ({context(index)})"
+    else:
+        label = f" (joint {labels[index[-1]]!r})" if labels is not None and index else ""
     raise InvalidInputError(f"{where}{label} is {format_number(array[index])}; {name} must be finite")
 
 

@@ -89,6 +89,7 @@ from kinesynth.validation import (
     check_bool,
     check_choice,
     check_count,
+    check_finite,
     check_names,
     check_nonnegative,
     check_positive,
@@ -264,12 +265,7 @@ def _check_adverbs(adverbs: ArrayLike, count: int) -> FloatArray:
             f"adverbs must have shape (E, A) = ({count}, A), one row per example and one column per adverb; "
             f"got shape {values.shape} for {count} examples"
         )
-    bad = np.argwhere(~np.isfinite(values))
-    if bad.size:
-        i, k = (int(v) for v in bad[0])
-        raise InvalidInputError(
-            f"adverbs[{i}, {k}] (example {i}) is {values[i, k]!r}; adverbs must be finite"
-        )
+    check_finite(values, "adverbs", context=lambda index: f"example {index[0]}")
     return values
 
 
