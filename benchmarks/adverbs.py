@@ -41,10 +41,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import gc
 import itertools
-import statistics
-import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -61,6 +58,11 @@ from kinesynth.synthesis.segmentation import ChainKinematics, align, segment
 from kinesynth.synthesis.verbs import Verb
 from kinesynth.trajectory import uniform_times
 
+try:
+    from benchmarks.timers import median_seconds
+except ImportError:  # run as a script: python benchmarks/adverbs.py
+    from timers import median_seconds  # type: ignore[no-redef]
+
 NUM_POINTS = 1000
 RATE_HZ = 100.0
 SEED = 0
@@ -73,28 +75,6 @@ try:
     from threadpoolctl import threadpool_limits
 except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
     threadpool_limits = None
-
-
-def median_seconds(calls: Sequence[Callable[[], object]], repeats: int, block: int = 1) -> list[float]:
-    """Median wall time of each call: ``repeats`` rounds; in each round every call runs ``block``
-    times in a row (each run timed), the calls taking turns from round to round. Runs in a row
-    measure a warm call, as in a loop that generates motion after motion."""
-    samples: list[list[float]] = [[] for _ in calls]
-    for call in calls:
-        call()  # warm up
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for k, call in enumerate(calls):
-                for _ in range(block):
-                    start = time.perf_counter()
-                    call()
-                    samples[k].append(time.perf_counter() - start)
-    finally:
-        if enabled:
-            gc.enable()
-    return [statistics.median(s) for s in samples]
 
 
 class PerIndexPeer:

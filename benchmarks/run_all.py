@@ -15,11 +15,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SKIP = {Path(__file__).name, "__init__.py"}
+SKIP = {Path(__file__).name, "__init__.py", "timers.py"}
 
 
 def scripts() -> list[Path]:
-    """The benchmark scripts: every ``*.py`` here except this runner and ``__init__.py``."""
+    """The benchmark scripts: every ``*.py`` here except this runner, ``__init__.py`` and the shared
+    ``timers.py``."""
     return sorted(
         path for path in HERE.glob("*.py") if path.name not in SKIP and not path.name.startswith("_")
     )

@@ -23,12 +23,11 @@ from __future__ import annotations
 
 import argparse
 import functools
-import gc
 import itertools
 import statistics
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import toppra
@@ -37,6 +36,11 @@ import toppra.constraint as tc
 
 import kinesynth as ks
 from kinesynth.solvers.timing import JointPath, make_grid
+
+try:
+    from benchmarks.timers import median_seconds
+except ImportError:  # run as a script: python benchmarks/timing.py
+    from timers import median_seconds  # type: ignore[no-redef]
 
 ROBOTS = {"ur5": 6, "talos": 32}
 GRID_SIZES = (100, 500, 1000)
@@ -83,25 +87,6 @@ def raw_excess(robot: ks.Robot, trajectory: object) -> float:
     return float(
         max(np.max(np.abs(qd) / robot.velocity_limit), np.max(np.abs(qdd) / robot.acceleration_limit))
     )
-
-
-def median_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[float]:
-    """Median wall time of each call over ``repeats`` rounds, the calls alternating within a round."""
-    samples: list[list[float]] = [[] for _ in calls]
-    for call in calls:
-        call()  # warm up (imports, caches)
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for k, call in enumerate(calls):
-                start = time.perf_counter()
-                call()
-                samples[k].append(time.perf_counter() - start)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    return [statistics.median(s) for s in samples]
 
 
 def main(argv: Sequence[str] | None = None) -> None:
