@@ -25,7 +25,7 @@ import scipy.sparse as sp
 from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot
 from kinesynth.robots.support import SupportPolygon
-from kinesynth.solvers.qp import RowBlock
+from kinesynth.solvers.qp import RowBlock, frozen_pattern
 
 
 # ------------------------------------------------------------------------------------ joint limits
@@ -67,9 +67,8 @@ def selection_rows(k: int, width: int, first_column: int) -> tuple[np.ndarray, n
     (made once per layout, read-only: every block of that layout shares them)."""
     A = np.zeros((k, width))
     A[np.arange(k), first_column + np.arange(k)] = 1.0
-    pattern = A != 0
-    A.flags.writeable = pattern.flags.writeable = False
-    return A, pattern
+    A.flags.writeable = False
+    return A, frozen_pattern(A != 0)
 
 
 # ------------------------------------------------------------------------------ collision distance
@@ -107,7 +106,8 @@ class ColumnTables:
 
     def pattern(self, rows: int) -> np.ndarray:
         if rows not in self.patterns:
-            self.patterns[rows] = np.broadcast_to(self.row_pattern, (rows, len(self.row_pattern)))
+            view = np.broadcast_to(self.row_pattern, (rows, len(self.row_pattern)))
+            self.patterns[rows] = frozen_pattern(view)
         return self.patterns[rows]
 
 

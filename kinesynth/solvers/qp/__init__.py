@@ -6,7 +6,7 @@ blocks are relaxed by :meth:`QPProblem.elastic`); :func:`solve` runs it on one o
 returns a :class:`QPResult` with the active rows and, when infeasible, the conflicting rows by name.
 """
 
-from kinesynth.solvers.qp.blocks import RowBlock
+from kinesynth.solvers.qp.blocks import RowBlock, frozen_pattern
 from kinesynth.solvers.qp.osqp_backend import OSQP_SETTINGS, quiet
 from kinesynth.solvers.qp.problem import QPProblem
 from kinesynth.solvers.qp.solve import BACKENDS, QPResult, WorkspaceCache, solve
@@ -20,6 +20,7 @@ __all__ = [
     "RowBlock",
     "Status",
     "WorkspaceCache",
+    "frozen_pattern",
     "quiet",
     "solve",
 ]

@@ -51,6 +51,27 @@ def pattern_digest(*arrays: np.ndarray) -> bytes:
     return b"|".join(np.ascontiguousarray(array).tobytes() for array in arrays)
 
 
+#: Digests of the patterns given to :func:`frozen_pattern`, each kept with its mask (so that its id stays
+#: its own).
+_FROZEN_DIGESTS: dict[int, tuple[np.ndarray, bytes]] = {}
+
+
+def frozen_pattern(mask: np.ndarray) -> np.ndarray:
+    """``mask`` made read-only, its digest worked out once: for a pattern that every block of one
+    layout shares (a row family's, made once per layout). The caller must not write to it again."""
+    mask.flags.writeable = False
+    if len(_FROZEN_DIGESTS) >= 1024:
+        _FROZEN_DIGESTS.clear()
+    _FROZEN_DIGESTS[id(mask)] = (mask, pattern_digest(mask))
+    return mask
+
+
+def mask_digest(mask: np.ndarray) -> bytes:
+    """:func:`pattern_digest` of one mask (looked up for a :func:`frozen_pattern`)."""
+    found = _FROZEN_DIGESTS.get(id(mask))
+    return found[1] if found is not None and found[0] is mask else pattern_digest(mask)
+
+
 class RowBlock:
     """Rows ``lower ≤ A x ≤ upper`` (±inf allowed), named; ``soft`` rows are relaxed by the elastic QP.
 
@@ -124,7 +145,7 @@ class RowBlock:
             if self.sparse:
                 self._key = pattern_digest(self.A.indptr, self.A.indices)
             else:
-                self._key = b"dense" if self.pattern is None else pattern_digest(self.pattern)
+                self._key = b"dense" if self.pattern is None else mask_digest(self.pattern)
         return (self.shape, self.soft, self._key)
 
     def padded(self, rows: int, name: str = "unused", row_pattern: np.ndarray | None = None) -> RowBlock:
