@@ -8,12 +8,14 @@ The workload is the one ``make bench`` times through the QP layer, with the same
 
 Each round runs the workload in a fresh process per checkout (``PYTHONPATH`` set to that checkout; the
 workload code is this file and its neighbours in both), the checkouts alternating round by round and
-the order flipping every round. A call's figure is its CPU time (``time.process_time``: less sensitive
+the order flipping every round; with ``--together`` the two processes of a round run at the same time,
+so that on a loaded machine both see the same load. A call's figure is its CPU time (``time.process_time``: less sensitive
 to other processes on a shared machine than wall time; BLAS limited to one thread on both sides), after
 untimed warm-up calls; a round's figure is the median over the set's requests, and the table gives the
-median over rounds of each side and their ratio (after / before; < 1 is faster now).
+median over rounds of each side, their ratio (after / before; < 1 is faster now) and the range of the
+ratios round by round (the noise).
 
-    python benchmarks/qp_layer.py [--quick] [--before PATH] [--rounds R] [--requests N]
+    python benchmarks/qp_layer.py [--quick] [--before PATH] [--rounds R] [--requests N] [--together]
 
 Without ``--before`` only this checkout is measured. ``PATH``: the root of the earlier checkout (for
 example one made with ``git worktree add``).
@@ -108,30 +110,67 @@ def worker(count: int, repeats: int) -> None:
 
 
 # ------------------------------------------------------------------------------------------ driver
-def run_round(tree: Path, count: int, repeats: int) -> dict[str, float]:
-    """One worker process with ``tree`` first on the path; its figures."""
-    environment = os.environ | THREADS | {"PYTHONPATH": str(tree)}
+def worker_command(count: int, repeats: int) -> list[str]:
     command = [sys.executable, str(Path(__file__).resolve()), "--worker", "--requests", str(count)]
-    command += ["--repeats", str(repeats)]
-    done = subprocess.run(command, env=environment, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise SystemExit(f"the workload failed in {tree}:\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return [*command, "--repeats", str(repeats)]
+
+
+def start_round(tree: Path, count: int, repeats: int) -> subprocess.Popen:
+    """One worker process with ``tree`` first on the path."""
+    environment = os.environ | THREADS | {"PYTHONPATH": str(tree)}
+    return subprocess.Popen(
+        worker_command(count, repeats),
+        env=environment,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def figures(tree: Path, process: subprocess.Popen) -> dict[str, float]:
+    """A worker's figures, once it has finished."""
+    out, err = process.communicate()
+    if process.returncode != 0:
+        raise SystemExit(f"the workload failed in {tree}:\n{err[-2000:]}")
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def rounds_of(trees: list[Path], rounds: int, together: bool, count: int, repeats: int) -> list[list[dict]]:
+    """Each tree's figures, round by round: the trees take turns (the order flipping every round), or
+    with ``together`` run at the same time, so that both see the same load."""
+    results: list[list[dict]] = [[] for _ in trees]
+    for k in range(rounds):
+        order = list(range(len(trees)))[:: 1 if k % 2 else -1]
+        if together:
+            started = [(i, start_round(trees[i], count, repeats)) for i in order]
+            for i, process in started:
+                results[i].append(figures(trees[i], process))
+        else:
+            for i in order:
+                results[i].append(figures(trees[i], start_round(trees[i], count, repeats)))
+    return results
 
 
 def table(after: list[dict[str, float]], before: list[dict[str, float]] | None) -> str:
+    """Per case: the medians over rounds and their ratio, and the range of the round-by-round ratios."""
     if before is None:
         lines = ["| case | median CPU ms |", "|---|---:|"]
         return "\n".join(
             lines + [f"| {case} | {statistics.median(r[case] for r in after):.2f} |" for case in after[0]]
         )
-    lines = ["| case | before ms | after ms | after / before |", "|---|---:|---:|---:|"]
+    lines = [
+        "| case | before ms | after ms | after / before | round ratios (min–max) |",
+        "|---|---:|---:|---:|---:|",
+    ]
     worst = 0.0
     for case in after[0]:
         old = statistics.median(r[case] for r in before)
         new = statistics.median(r[case] for r in after)
+        paired = [a[case] / b[case] for a, b in zip(after, before, strict=True)]
         worst = max(worst, new / old)
-        lines.append(f"| {case} | {old:.2f} | {new:.2f} | {new / old:.2f} |")
+        lines.append(
+            f"| {case} | {old:.2f} | {new:.2f} | {new / old:.2f} | {min(paired):.2f}–{max(paired):.2f} |"
+        )
     return "\n".join([*lines, "", f"worst ratio: {worst:.2f} (target ≤ 1.05)"])
 
 
@@ -142,6 +181,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--rounds", type=int, default=None, help="rounds per checkout (default 5)")
     parser.add_argument("--requests", type=int, default=None, help="requests per set (default 20)")
     parser.add_argument("--repeats", type=int, default=None, help="trajectory repeats (default 3)")
+    parser.add_argument(
+        "--together",
+        action="store_true",
+        help="run the two checkouts' rounds at the same time (a loaded machine)",
+    )
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     count = args.requests or (6 if args.quick else 20)
@@ -153,15 +197,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.before is not None and not (args.before / "kinesynth" / "__init__.py").is_file():
         parser.error(f"--before {args.before}: no kinesynth package there (give a checkout's root)")
     start = time.perf_counter()
-    after, before = [], [] if args.before is not None else None
-    for k in range(rounds):
-        trees = [ROOT] if before is None else ([ROOT, args.before] if k % 2 else [args.before, ROOT])
-        for tree in trees:
-            (after if tree == ROOT else before).append(run_round(tree, count, repeats))
+    trees = [ROOT] if args.before is None else [ROOT, args.before.resolve()]
+    results = rounds_of(trees, rounds, args.together, count, repeats)
+    after, before = results[0], (results[1] if len(results) > 1 else None)
     load = os.getloadavg()
     print(
         f"## QP layer: CPU ms per call, medians over {rounds} rounds ({count} requests a posture set, "
-        f"{repeats} trajectory repeats; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})\n"
+        f"{repeats} trajectory repeats; {'rounds side by side' if args.together else 'alternating rounds'}; "
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})\n"
     )
     print(table(after, before))
     print(f"\n({time.perf_counter() - start:.0f} s)")
