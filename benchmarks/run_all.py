@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SKIP = {Path(__file__).name, "__init__.py"}
+SKIP = {Path(__file__).name, "__init__.py", "timers.py"}
 #: The scripts of ``--quick`` (``make bench-quick``): under a minute even on a busy 2-core machine
 #: (timing.py --quick: 44 s wall, about 15 s CPU, at load average 10).
 QUICK = ("timing.py",)
@@ -27,7 +27,8 @@ PROGRESS_SECONDS = 15.0
 
 
 def scripts() -> list[Path]:
-    """The benchmark scripts: every ``*.py`` here except this runner and ``__init__.py``."""
+    """The benchmark scripts: every ``*.py`` here except this runner, ``__init__.py`` and the shared
+    ``timers.py``."""
     return sorted(
         path for path in HERE.glob("*.py") if path.name not in SKIP and not path.name.startswith("_")
     )
