@@ -23,6 +23,9 @@ from kinesynth.robots.native import native_call
 #: Fraction of random postures in which a pair must collide to be called "always in collision"
 #: (the default of MoveIt's setup assistant).
 ALWAYS_COLLIDING_FRACTION = 0.95
+#: Taken off the box bound of a pair (m), so that its rounding never places a pair beyond a distance it
+#: is at (the bound is exact for touching boxes, where it differs from coal's distance by ~1e-12 m).
+BOX_ROUNDING = 1e-9
 
 
 def convexify(geometry_model: pin.GeometryModel) -> None:
@@ -58,6 +61,38 @@ def shape_points(geometry: coal.CollisionGeometry) -> np.ndarray:
         corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
         return corners * np.asarray(geometry.halfSide, dtype=float)
     raise RobotLoadError(f"unsupported collision geometry type {type(geometry).__name__}")
+
+
+def half_extents(geometry: coal.CollisionGeometry) -> np.ndarray:
+    """Half side lengths (3,) of a box about the geometry's origin, on its own axes, that encloses it."""
+    if isinstance(geometry, coal.Sphere):
+        return np.full(3, float(geometry.radius))
+    if isinstance(geometry, coal.Cylinder | coal.Capsule):
+        cap = float(geometry.radius) if isinstance(geometry, coal.Capsule) else 0.0
+        return np.array([geometry.radius, geometry.radius, geometry.halfLength + cap], dtype=float)
+    return np.abs(shape_points(geometry)).max(axis=0)
+
+
+def box_gap(placements: np.ndarray, pairs: np.ndarray, extents: np.ndarray) -> np.ndarray:
+    """A lower bound on the distance of each pair (P,) from the boxes that enclose its bodies.
+
+    For any direction u, two convex bodies are at least u·(c₂ − c₁) − h₁(u) − h₂(u) apart, h the support
+    of each body along ±u; a box of half extents e with axes R has support Σᵢ |u·Rᵢ| eᵢ. The bound is the
+    largest over seven separating axes: the centre line and the three axes of each box (a subset of the
+    separating-axis test's fifteen, so it is a lower bound, not the boxes' distance).
+    """
+    first, second = pairs[:, 0], pairs[:, 1]
+    R1, R2 = placements[first, :3, :3], placements[second, :3, :3]
+    e1, e2 = extents[first], extents[second]
+    gap = placements[second, :3, 3] - placements[first, :3, 3]
+    t = np.einsum("kji,kj->ki", R1, gap)  # the centre gap on the axes of box 1, and of box 2
+    s = np.einsum("kji,kj->ki", R2, gap)
+    M = np.abs(np.einsum("kji,kjl->kil", R1, R2))  # |R1ᵀR2|: the axes of box 2 on those of box 1
+    on_first = np.abs(t) - e1 - np.einsum("kij,kj->ki", M, e2)
+    on_second = np.abs(s) - e2 - np.einsum("kij,ki->kj", M, e1)
+    length = np.maximum(np.sqrt(np.einsum("ki,ki->k", gap, gap)), 1e-12)
+    on_line = length - (np.einsum("ki,ki->k", np.abs(t), e1) + np.einsum("ki,ki->k", np.abs(s), e2)) / length
+    return np.maximum(np.maximum(on_first.max(axis=1), on_second.max(axis=1)), on_line)
 
 
 def bounding_radius(geometry: coal.CollisionGeometry) -> float:
@@ -301,6 +336,7 @@ class CollisionChecker:
             for a, b in self.pairs
         )
         self.radii = np.array([bounding_radius(obj.geometry) for obj in geometry_model.geometryObjects])
+        self.extents = np.array([half_extents(obj.geometry) for obj in geometry_model.geometryObjects])
         self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
         self.pair_reach = self.pair_radii.sum(axis=1)
         self.flat_pairs = self.pairs[:, 0] * len(geometry_model.geometryObjects) + self.pairs[:, 1]
@@ -328,8 +364,8 @@ class CollisionChecker:
 
         With ``max_distance`` None every pair goes through the narrow phase. Otherwise a pair goes
         through it only when every lower bound of its distance known without it is below
-        ``max_distance``: its bounding spheres' gap, its ``known_bounds`` entry (proven lower bounds, one
-        per pair) and, from ``reference`` (distances at other placements), that distance less how far the
+        ``max_distance``: its bounding spheres' gap and enclosing boxes' gap (``box_gap``), its
+        ``known_bounds`` entry (proven lower bounds, one per pair) and, from ``reference`` (distances at other placements), that distance less how far the
         pair has moved since (``motion_bound``). The others get the largest of these bounds.
         """
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
@@ -340,6 +376,9 @@ class CollisionChecker:
         else:
             centres = placements[:, :3, 3]
             distance = cdist(centres, centres).take(self.flat_pairs) - self.pair_reach
+            rows = np.flatnonzero(distance < max_distance)
+            boxed = box_gap(placements, self.pairs[rows], self.extents) - BOX_ROUNDING
+            distance[rows] = np.maximum(distance[rows], boxed)
             if known_bounds is not None:
                 distance = np.maximum(distance, known_bounds)
             if reference is not None and reference.placements is not None:
@@ -409,11 +448,11 @@ class CollisionChecker:
         point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         if len(pairs):
             results = self.geometry_data.distanceResults
-            found = [
-                (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
-                for r in map(results.__getitem__, pairs.tolist())
-            ]
-            point1[pairs], point2[pairs], normal[pairs] = (
-                np.array(column) for column in zip(*found, strict=True)
+            found = np.array(
+                [
+                    (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
+                    for r in map(results.__getitem__, pairs.tolist())
+                ]
             )
+            point1[pairs], point2[pairs], normal[pairs] = found[:, 0], found[:, 1], found[:, 2]
         return point1, point2, normal

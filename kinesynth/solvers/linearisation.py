@@ -17,6 +17,7 @@ frames, balance), with its elastic relaxation for infeasible iterates, solved in
 from __future__ import annotations
 
 import weakref
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -97,6 +98,9 @@ BACKENDS = tuple(QP_BACKENDS)
 #: The most SQP iterations a request may ask for.
 MAX_ITERATIONS_CAP = 100_000
 
+#: Start states kept per robot (most recently used first out): an editor alternates between a few.
+START_CACHE_SIZE = 8
+
 
 @dataclass
 class Request:
@@ -119,6 +123,13 @@ class Request:
     #: the first time that QP is infeasible: its conflict (limits, frames, pairs that cannot all move
     #: apart) tends to last the whole restoration, and proving infeasibility costs OSQP iterations.
     restore_exactly: bool = True
+    #: What the start posture gives (frame placements, support polygon, its evaluation), possibly shared
+    #: with earlier requests from the same start (see ``start_state``).
+    start: StartState | None = None
+    #: Whether evaluations bound the distances of pairs from a reference evaluation (a nearby iterate,
+    #: the start) to spare their narrow phase. False computes every pair near the activation distance
+    #: from its bounding volumes alone; the results are the same (the reference path of the tests).
+    reuse: bool = True
 
     @property
     def activation_distance(self) -> float:
@@ -151,6 +162,71 @@ class Evaluation:
     frame_errors: list[np.ndarray]
     com_xy: np.ndarray | None
     violations: tuple[str, ...]
+
+
+@dataclass
+class StartState:
+    """What a request computes at its start posture, reused by the requests that follow from the same
+    start with the same fixed frames, margins and balance (an editor's session): the fixed frames'
+    target placements, the support polygon (shrunk by the balance margin) and, once computed, the
+    evaluation at the start."""
+
+    configuration: np.ndarray
+    frame_targets: list[pin.SE3]
+    support: SupportPolygon | None
+    evaluation: Evaluation | None = None
+
+
+#: Start states per robot, keyed by start configuration, fixed frames, margin and balance margin.
+_STARTS: weakref.WeakKeyDictionary[Robot, OrderedDict[tuple, StartState]] = weakref.WeakKeyDictionary()
+
+
+def start_state(
+    robot: Robot,
+    configuration: np.ndarray,
+    frame_ids: list[int],
+    margin: float,
+    balance_margin: float | None,
+    reuse: bool = True,
+) -> StartState:
+    """The :class:`StartState` of ``configuration``: from the robot's cache when a request with the same
+    start configuration, frame ids, margin and balance margin (None: no balance) made one, else computed
+    (and, with ``reuse``, cached). Any change of these keys misses the cache, so a state is never stale."""
+    key = (configuration.tobytes(), tuple(frame_ids), float(margin), balance_margin)
+    cache = _STARTS.setdefault(robot, OrderedDict())
+    if reuse and key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    data = robot.update_kinematics(configuration[robot.q_index], base_of_robot(robot, configuration))
+    frame_targets = [data.oMf[f].copy() for f in frame_ids]
+    support = (
+        None
+        if balance_margin is None
+        else support_polygon(robot.model, robot.collision_model, data, frame_ids).shrunk(balance_margin)
+    )
+    state = StartState(configuration.copy(), frame_targets, support)
+    if reuse:
+        cache[key] = state
+        while len(cache) > START_CACHE_SIZE:
+            cache.popitem(last=False)
+    return state
+
+
+def clear_start_states(robot: Robot) -> None:
+    """Forget the cached start states of ``robot`` (they are keyed exactly, so this is never needed for
+    correctness; it frees memory)."""
+    _STARTS.pop(robot, None)
+
+
+def start_evaluation(request: Request, configuration: np.ndarray) -> Evaluation:
+    """The evaluation at ``configuration``: the start state's when it is the request's start (computed
+    once per start state), else a fresh one."""
+    state = request.start
+    if state is None or not np.array_equal(configuration, state.configuration):
+        return evaluate(request, configuration)
+    if state.evaluation is None or not request.reuse:
+        state.evaluation = evaluate(request, configuration)
+    return state.evaluation
 
 
 #: Persistent QP workspaces per robot, by problem pattern (OSQP's factorisation, DAQP's active set).
@@ -207,8 +283,12 @@ def make_request(
     max_iterations: int,
     balance_margin: float,
     held: np.ndarray | None = None,
+    reuse: bool = True,
 ) -> tuple[Request, np.ndarray]:
-    """Check every argument and return the request and the starting configuration."""
+    """Check every argument and return the request and the starting configuration.
+
+    ``reuse``: take the start's frame placements, support polygon and evaluation from the robot's start
+    cache when an earlier request from the same start made them (``start_state``)."""
     q_desired = check_posture(q_desired, robot.joint_names, "q_desired", robot.name)
     margin = check_nonnegative(margin, "margin", unit="m")
     backend = check_choice(backend, "backend", BACKENDS)
@@ -228,12 +308,8 @@ def make_request(
         else check_posture(start, robot.joint_names, "start", robot.name)
     )
     start_configuration = robot.to_configuration(q_start, base_pose)
-    data = robot.update_kinematics(q_start, base_pose)
-    frame_targets = [data.oMf[f].copy() for f in frame_ids]
-    support = (
-        support_polygon(robot.model, robot.collision_model, data, frame_ids).shrunk(balance_margin)
-        if (balance)
-        else None
+    state = start_state(
+        robot, start_configuration, frame_ids, float(margin), float(balance_margin) if balance else None, reuse
     )
     target = robot.to_configuration(q_desired, base_pose)
     request = Request(
@@ -243,12 +319,14 @@ def make_request(
         float(margin),
         robot.pair_margins(float(margin)),
         frame_ids,
-        frame_targets,
-        support,
+        state.frame_targets,
+        state.support,
         free_base,
         backend,
         int(max_iterations),
         None if held is None or not np.any(held) else np.asarray(held, dtype=bool),
+        start=state,
+        reuse=bool(reuse),
     )
     return request, start_configuration
 
@@ -258,7 +336,11 @@ def actuated(request: Request, configuration: np.ndarray) -> np.ndarray:
 
 
 def base_of(request: Request, configuration: np.ndarray) -> np.ndarray | None:
-    return configuration[:7].copy() if request.robot.has_floating_base else None
+    return base_of_robot(request.robot, configuration)
+
+
+def base_of_robot(robot: Robot, configuration: np.ndarray) -> np.ndarray | None:
+    return configuration[:7].copy() if robot.has_floating_base else None
 
 
 def evaluate(
@@ -275,6 +357,8 @@ def evaluate(
     """
     robot = request.robot
     q, base = actuated(request, configuration), base_of(request, configuration)
+    if reference is None or not request.reuse:
+        reference = None
     distances = robot.collision_distances(
         q, request.activation_distance, base, known_bounds, None if reference is None else reference.distances
     )

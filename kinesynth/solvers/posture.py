@@ -32,11 +32,12 @@ from kinesynth.solvers.linearisation import (
     limit_violations,
     make_request,
     solve_step,
+    start_evaluation,
     variable_columns,
     violation,
 )
 from kinesynth.solvers.qp import QPResult, Status
-from kinesynth.validation import check_array, check_names, check_posture
+from kinesynth.validation import check_array, check_bool, check_names, check_posture
 
 #: The trust region is not shrunk below this (rad): the iteration ends there.
 MIN_STEP = 1e-3
@@ -130,10 +131,15 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
     feasible and lowers the objective; otherwise the trust region halves. The iteration ends at a
     feasible iterate whose step vanishes or whose trust region has collapsed.
     """
-    evaluation = evaluate(request, start)
+    evaluation = start_evaluation(request, start)
     requested = requested_violations(request, start, evaluation)
-    if not evaluation.violations and np.array_equal(start, request.target):
-        return result_from(request, evaluation, Status.SOLVED, 0, (), requested)
+    if np.array_equal(start, request.target):
+        if not evaluation.violations:
+            return result_from(request, evaluation, Status.SOLVED, 0, (), requested)
+    else:
+        reached = admissible_target(request, start, evaluation)
+        if reached is not None:
+            return result_from(request, reached, Status.SOLVED, 0, (), requested)
     radius, active = MAX_STEP, ()
     solution = QPResult(np.zeros(0), Status.SOLVED, 0, 0.0, (), (), np.zeros(0))
     rejected_last = False
@@ -168,6 +174,26 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
             request, evaluation, Status.MAX_ITERATIONS, request.max_iterations, active, requested
         )
     return infeasible(request, evaluation, solution, request.max_iterations, requested)
+
+
+def admissible_target(request: Request, start: np.ndarray, evaluation: Evaluation) -> Evaluation | None:
+    """The evaluation of the request itself (held joints at their start values) when it is feasible, the
+    projection's optimum (objective zero on every free joint); None when it is not.
+
+    Its distances are bounded from the start's (``evaluation``) less each pair's motion since, so that
+    pairs an edit did not bring near skip the narrow phase; every pair within the activation distance
+    is still computed exactly, and so is the reported closest pair (``result_from``).
+    """
+    target = request.target
+    if request.held is not None:
+        target = target.copy()
+        columns = request.robot.q_index[request.held]
+        target[columns] = start[columns]
+    q = actuated(request, target)
+    if np.any(q < request.robot.lower) or np.any(q > request.robot.upper):
+        return None
+    reached = evaluate(request, target, reference=evaluation)
+    return None if reached.violations else reached
 
 
 def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluation:
@@ -251,6 +277,7 @@ def project_posture(
     max_iterations: int = 50,
     balance_margin: float = 0.01,
     held_joints: Sequence[str] = (),
+    reuse: bool = True,
 ) -> PostureResult:
     """Closest feasible posture to ``q_desired`` (limits, collisions ≥ ``margin`` m, fixed frames, balance).
 
@@ -259,6 +286,10 @@ def project_posture(
     of mass over the fixed frames' support polygon shrunk by ``balance_margin``. Raises ``InfeasibleError``
     (naming the conflicting constraints) when no feasible posture can be reached from the start.
     ``held_joints``: joint names that keep their ``start`` value (the other joints are projected).
+    ``reuse``: reuse what an earlier call from the same start computed (the fixed frames' placements,
+    the support polygon, the start's distances) and bound the distances of later iterates from earlier
+    ones to spare the narrow phase of pairs that cannot have come near; False recomputes everything
+    (the same posture comes back, within 1e-9). A request that is itself feasible is returned as is.
     """
     robot = check_robot(robot)
     held = held_mask(robot, held_joints)
@@ -275,6 +306,7 @@ def project_posture(
         max_iterations,
         balance_margin,
         held,
+        check_bool(reuse, "reuse"),
     )
     try:
         return sqp(request, start_configuration)
