@@ -9,6 +9,19 @@ For talos and g1, seeded requests (``--requests N``, default 200, 20 with ``--qu
   head; not clipped), with both feet held at their standing placement and the centre of mass over
   the support polygon: ``project_posture(robot, q, fixed_frames="feet", balance=True, start=standing)``.
 
+The request sets of the issue on interactive speed (their own seeded stream, so the sets above do not
+change):
+
+- near edit: standing with 3 random joints moved by N(0, 0.15 rad), clipped to the limits, projected
+  from ``start=standing`` (an editor's touch or joint drag);
+- near edit + feet: the same requests with both feet held and balance (``start=standing``);
+- wild (normal): N(0, 0.35 × range) around neutral, no start.
+
+Every set also reports the ratio of our median to one all-pairs narrow phase: ``pin.computeDistances``
+over all the robot's active pairs (forward kinematics and geometry placements included, its
+``GeometryData`` kept between calls), timed at each request's posture (clipped to the limits)
+interleaved with the solvers, request by request, in the same run.
+
 Methods: ours with the DAQP backend (the default) and the OSQP backend (every request), ours with the cvxpy backend (the first
 ``--cvxpy-requests`` of each set; 5 with ``--quick``) and PlaCo (every request; see
 ``placo_peer.py`` for its configuration). PlaCo starts where ours starts (the request clipped to
@@ -30,6 +43,7 @@ from __future__ import annotations
 import argparse
 import gc
 import itertools
+import os
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -61,10 +75,18 @@ DISTANCE_TOLERANCE = 1e-4
 FRAME_POSITION_TOLERANCE = 1e-4
 FRAME_ROTATION_TOLERANCE = 1e-3
 BALANCE_TOLERANCE = 1e-4
-#: The issue's targets (talos): median ms per projection by request kind, speed-up over PlaCo, feasibility.
+EDIT_JOINTS = 3
+EDIT_SIGMA = 0.15
+WILD_SPREAD = 0.35
+#: The issue's targets: median ms per projection by request kind (talos), speed-up over PlaCo, feasibility.
 TARGET_MS = {"no frames": 0.5, "feet + balance": 1.5}
 TARGET_ROBOT = "talos"
 TARGET_SPEEDUP = 3.0
+#: The interactive-speed targets (talos and g1): median latency / one all-pairs narrow phase.
+TARGET_UNITS = {"near edit": 1.0, "near edit + feet": 2.0, "wild (normal)": 3.0}
+#: Request sets with both feet held and balance, and those that start at the standing posture.
+FEET_SETS = ("feet + balance", "near edit + feet")
+STANDING_START = ("feet + balance", "near edit", "near edit + feet")
 
 METHODS = ("ours (osqp)", "ours (daqp)", "ours (cvxpy)", "PlaCo")
 
@@ -84,7 +106,22 @@ def requests(robot: ks.Robot, count: int, seed: int) -> dict[str, list[np.ndarra
         for _ in range(count - near_count)
     ]
     feet = [standing + rng.normal(0.0, FEET_SIGMA, robot.nq) for _ in range(count)]
-    return {"near": near, "wild": wild, "feet + balance": feet}
+    return {"near": near, "wild": wild, "feet + balance": feet} | interactive_requests(robot, count, seed)
+
+
+def interactive_requests(robot: ks.Robot, count: int, seed: int) -> dict[str, list[np.ndarray]]:
+    """The interactive-speed sets: near edits (with and without feet) and wild normal requests."""
+    rng = np.random.default_rng([seed, 19])
+    standing, neutral = robot.posture("standing"), robot.posture("neutral")
+    edits = []
+    for _ in range(count):
+        q = standing.copy()
+        joints = rng.choice(robot.nq, EDIT_JOINTS, replace=False)
+        q[joints] += rng.normal(0.0, EDIT_SIGMA, EDIT_JOINTS)
+        edits.append(np.clip(q, robot.lower, robot.upper))
+    spread = WILD_SPREAD * (robot.upper - robot.lower)
+    wild = [neutral + rng.normal(0.0, 1.0, robot.nq) * spread for _ in range(count)]
+    return {"near edit": edits, "near edit + feet": [q.copy() for q in edits], "wild (normal)": wild}
 
 
 # ------------------------------------------------------------------------------------ verification
@@ -100,7 +137,7 @@ class Checks:
 
 def checks_for(robot: ks.Robot, request_set: str) -> Checks:
     margins = robot.pair_margins(MARGIN)
-    if request_set != "feet + balance":
+    if request_set not in FEET_SETS:
         return Checks(margins)
     standing = robot.posture("standing")
     frames = tuple(robot.feet)
@@ -160,21 +197,28 @@ class Row:
     method: str
     outcomes: list[Outcome] = field(default_factory=list)
     peer_ms: list[float] = field(default_factory=list)  # PlaCo's times on the same requests
+    unit_ms: list[float] = field(default_factory=list)  # one all-pairs narrow phase at the same requests
 
     def times(self) -> np.ndarray:
         return np.array([o.ms for o in self.outcomes])
 
 
+#: The clock of every timing: wall time (``--clock wall``, the default) or this thread's CPU time
+#: (``--clock cpu``: on a machine shared with other processes, the time slices lost to them do not count).
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+clock = CLOCKS["wall"]
+
+
 def timed(call: Callable[[], object]) -> tuple[float, object]:
-    """Wall time (ms) of ``call()`` with the garbage collector off, and its result or exception."""
+    """Time (ms, on ``clock``) of ``call()`` with the garbage collector off, and its result or exception."""
     enabled = gc.isenabled()
     gc.disable()
-    start = time.perf_counter()
+    start = clock()
     try:
         result: object = call()
     except Exception as exception:
         result = exception
-    elapsed = (time.perf_counter() - start) * 1e3
+    elapsed = (clock() - start) * 1e3
     if enabled:
         gc.enable()
     return elapsed, result
@@ -195,9 +239,11 @@ def verified_outcome(
     return Outcome(ms, failed, None, iterations, shortfall, excess, gap)
 
 
-def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str) -> Outcome:
+def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str, from_standing: bool) -> Outcome:
     feet = bool(checks.frames)
-    options = {"fixed_frames": "feet", "balance": True, "start": robot.posture("standing")} if feet else {}
+    options: dict[str, object] = {"fixed_frames": "feet", "balance": True} if feet else {}
+    if from_standing:
+        options["start"] = robot.posture("standing")
 
     def call() -> posture.PostureResult:
         return posture.project_posture(
@@ -219,9 +265,9 @@ def reference_start(robot: ks.Robot) -> np.ndarray:
     return robot.posture(robot.clearest_posture)
 
 
-def run_peer(robot: ks.Robot, peer: PlacoPeer, q: np.ndarray, checks: Checks) -> Outcome:
+def run_peer(robot: ks.Robot, peer: PlacoPeer, q: np.ndarray, checks: Checks, from_standing: bool) -> Outcome:
     feet = bool(checks.frames)
-    start = robot.posture("standing") if feet else np.clip(q, robot.lower, robot.upper)
+    start = robot.posture("standing") if from_standing else np.clip(q, robot.lower, robot.upper)
     fallback = reference_start(robot)
 
     def call():
@@ -267,6 +313,7 @@ def make_peer(robot: ks.Robot, checks: Checks, margin: float) -> PlacoPeer:
 
 def bench_robot(name: str, count: int, cvxpy_count: int, seed: int) -> tuple[list[Row], list[str]]:
     robot = ks.load_robot(name)
+    unit = narrow_phase_unit(robot)
     sets = requests(robot, count, seed)
     warmups = requests(robot, 2 * WARMUP, seed + 1)
     margin, note = placo_margin(robot)
@@ -276,17 +323,20 @@ def bench_robot(name: str, count: int, cvxpy_count: int, seed: int) -> tuple[lis
         peer = make_peer(robot, checks, margin)
         if request_set == "near":
             notes.append(f"{name}: PlaCo geometry {peer.setup.geometry}; pairs {peer.setup.pairs}")
+        standing = request_set in STANDING_START
         solvers: dict[str, Callable[[np.ndarray], Outcome]] = {
-            "ours (osqp)": lambda q, c=checks: run_ours(robot, q, c, "osqp"),
-            "ours (daqp)": lambda q, c=checks: run_ours(robot, q, c, "daqp"),
-            "ours (cvxpy)": lambda q, c=checks: run_ours(robot, q, c, "cvxpy"),
-            "PlaCo": lambda q, c=checks, p=peer: run_peer(robot, p, q, c),
+            "ours (osqp)": lambda q, c=checks, s=standing: run_ours(robot, q, c, "osqp", s),
+            "ours (daqp)": lambda q, c=checks, s=standing: run_ours(robot, q, c, "daqp", s),
+            "ours (cvxpy)": lambda q, c=checks, s=standing: run_ours(robot, q, c, "cvxpy", s),
+            "PlaCo": lambda q, c=checks, p=peer, s=standing: run_peer(robot, p, q, c, s),
         }
         for solve in solvers.values():
             for q in warmups[request_set][:WARMUP]:
                 solve(q)
         by_method = {method: Row(name, request_set, method) for method in METHODS}
+        unit_ms = []
         for k, q in enumerate(qs):  # the methods alternate request by request
+            unit_ms.append(unit(q))
             for method, solve in solvers.items():
                 if method == "ours (cvxpy)" and k >= cvxpy_count:
                     continue
@@ -294,15 +344,36 @@ def bench_robot(name: str, count: int, cvxpy_count: int, seed: int) -> tuple[lis
         peer_ms = by_method["PlaCo"].times()
         for row in by_method.values():
             row.peer_ms = list(peer_ms[: len(row.outcomes)])
+            row.unit_ms = unit_ms[: len(row.outcomes)]
         rows += by_method.values()
     for method in METHODS:  # near and wild together: the "no fixed frames" requests of the targets
         near, wild = (
             next(r for r in rows if r.request_set == s and r.method == method) for s in ("near", "wild")
         )
         rows.append(
-            Row(name, "no frames", method, near.outcomes + wild.outcomes, near.peer_ms + wild.peer_ms)
+            Row(
+                name,
+                "no frames",
+                method,
+                near.outcomes + wild.outcomes,
+                near.peer_ms + wild.peer_ms,
+                near.unit_ms + wild.unit_ms,
+            )
         )
     return rows, notes
+
+
+def narrow_phase_unit(robot: ks.Robot) -> Callable[[np.ndarray], float]:
+    """A timer (ms) of one all-pairs narrow phase at a posture clipped to the limits: the latency unit."""
+    model, geometry_model = robot.model, robot.collision_model
+    data, geometry_data = model.createData(), pin.GeometryData(geometry_model)
+
+    def unit(q: np.ndarray) -> float:
+        configuration = robot.to_configuration(np.clip(q, robot.lower, robot.upper))
+        ms, _ = timed(lambda: pin.computeDistances(model, data, geometry_model, geometry_data, configuration))
+        return ms
+
+    return unit
 
 
 # ------------------------------------------------------------------------------------------ report
@@ -313,11 +384,11 @@ def cell(values: np.ndarray, q: float) -> str:
 def markdown(rows: Sequence[Row]) -> str:
     header = (
         "| robot | request set | method | requests | median ms | p95 ms | verified-feasible % | failures | "
-        "median iterations | ratio (PlaCo median / median) | median ½‖q − q_des‖² of verified (rad²) | "
-        "not verified because |"
+        "median iterations | ratio (PlaCo median / median) | narrow phases (median / unit median) | "
+        "median ½‖q − q_des‖² of verified (rad²) | not verified because |"
     )
-    lines = [header, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
-    order = ("near", "wild", "no frames", "feet + balance")
+    lines = [header, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    order = ("near", "wild", "no frames", "feet + balance", *TARGET_UNITS)
     for row in sorted(
         rows, key=lambda r: (ROBOTS.index(r.robot), order.index(r.request_set), METHODS.index(r.method))
     ):
@@ -326,6 +397,7 @@ def markdown(rows: Sequence[Row]) -> str:
         failures = sum(o.failure is not None for o in row.outcomes)
         iterations = np.median([o.iterations for o in row.outcomes]) if n else float("nan")
         ratio = "—" if row.method == "PlaCo" or not n else f"{np.median(row.peer_ms) / np.median(times):.2f}"
+        units = f"{np.median(times) / np.median(row.unit_ms):.2f}" if n else "—"
         reasons = Counter(reason for o in row.outcomes for reason in o.failed)
         kinds = Counter(o.failure for o in row.outcomes if o.failure is not None)
         why = ", ".join(f"{reason} {count}" for reason, count in sorted(reasons.items())) or "—"
@@ -349,14 +421,17 @@ def markdown(rows: Sequence[Row]) -> str:
         closeness = f"{np.median(gaps):.4f}" if len(gaps) else "—"
         lines.append(
             f"| {row.robot} | {row.request_set} | {row.method} | {n} | {cell(times, 50)} | "
-            f"{cell(times, 95)} | {verified:.1f} | {failures} | {iterations:g} | {ratio} | {closeness} | {why} |"
+            f"{cell(times, 95)} | {verified:.1f} | {failures} | {iterations:g} | {ratio} | {units} | {closeness} | "
+            f"{why} |"
         )
     return "\n".join(lines)
 
 
 def targets(rows: Sequence[Row]) -> list[str]:
     """The issue's targets on talos, each with its measured value and verdict."""
-    lines = []
+    lines: list[str] = []
+    if not any(r.robot == TARGET_ROBOT for r in rows):
+        return unit_targets(rows)
     for (request_set, limit), method in itertools.product(TARGET_MS.items(), ("ours (osqp)", "ours (daqp)")):
         ours = next(
             r for r in rows if (r.robot, r.request_set, r.method) == (TARGET_ROBOT, request_set, method)
@@ -372,6 +447,22 @@ def targets(rows: Sequence[Row]) -> list[str]:
             f"- {method}, {TARGET_ROBOT}, {request_set}: 100 % verified-feasible: {verified:.1f} % — "
             f"{'met' if verified == 100.0 else 'MISSED'}",
         ]
+    return lines + unit_targets(rows)
+
+
+def unit_targets(rows: Sequence[Row]) -> list[str]:
+    """The interactive-speed targets: ours (daqp) median over one all-pairs narrow phase, per robot."""
+    lines = []
+    for (request_set, limit), name in itertools.product(TARGET_UNITS.items(), ROBOTS):
+        ours = [r for r in rows if (r.robot, r.request_set, r.method) == (name, request_set, "ours (daqp)")]
+        if not ours:
+            continue
+        ratio = float(np.median(ours[0].times()) / np.median(ours[0].unit_ms))
+        verified = 100.0 * sum(o.verified for o in ours[0].outcomes) / len(ours[0].outcomes)
+        lines.append(
+            f"- ours (daqp), {name}, {request_set}: ≤ {limit:g} all-pairs narrow phases: {ratio:.2f} "
+            f"({verified:.1f} % verified) — {'met' if ratio <= limit and verified == 100.0 else 'MISSED'}"
+        )
     return lines
 
 
@@ -385,21 +476,31 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--cvxpy-requests", type=int, default=None, help="requests per set for the cvxpy backend"
     )
     parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time or thread CPU time")
+    parser.add_argument(
+        "--robots", default=",".join(ROBOTS), help=f"comma-separated robots (default {','.join(ROBOTS)})"
+    )
     args = parser.parse_args(argv)
+    global clock
+    clock = CLOCKS[args.clock]
+    robots = tuple(name.strip() for name in args.robots.split(",") if name.strip())
+    if not robots or any(name not in ROBOTS for name in robots):
+        parser.error(f"--robots must name some of {', '.join(ROBOTS)}")
     count = args.requests if args.requests is not None else (20 if args.quick else 200)
     cvxpy_count = args.cvxpy_requests if args.cvxpy_requests is not None else (5 if args.quick else count)
     if count < 2 or cvxpy_count < 0:
         parser.error("--requests must be at least 2 and --cvxpy-requests at least 0")
     start = time.perf_counter()
     rows, notes = [], []
-    for name in ROBOTS:
+    for name in robots:
         robot_rows, robot_notes = bench_robot(name, count, cvxpy_count, args.seed)
         rows += robot_rows
         notes += robot_notes
     print(
         f"## posture projection vs PlaCo (seed {args.seed}; near {count // 2} + wild {count - count // 2} "
         f"requests without fixed frames, {count} with feet fixed + balance; cvxpy on the first "
-        f"{min(cvxpy_count, count)} of each set; margin {MARGIN} m)\n"
+        f"{min(cvxpy_count, count)} of each set; margin {MARGIN} m; {count} requests in each interactive set: "
+        f"{', '.join(TARGET_UNITS)}; {args.clock} clock; load average {os.getloadavg()[0]:.1f} at the end)\n"
     )
     print(markdown(rows))
     print(

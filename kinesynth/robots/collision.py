@@ -26,6 +26,9 @@ ALWAYS_COLLIDING_FRACTION = 0.95
 #: Taken off the box bound of a pair (m), so that its rounding never places a pair beyond a distance it
 #: is at (the bound is exact for touching boxes, where it differs from coal's distance by ~1e-12 m).
 BOX_ROUNDING = 1e-9
+#: Largest change (rotation entries, and metres) of a pair's relative placement that counts as none: a
+#: pair within it keeps the distance and witness points computed at its reference (``rigid_since``).
+RIGID_TOLERANCE = 1e-12
 
 
 def convexify(geometry_model: pin.GeometryModel) -> None:
@@ -93,6 +96,30 @@ def box_gap(placements: np.ndarray, pairs: np.ndarray, extents: np.ndarray) -> n
     length = np.maximum(np.sqrt(np.einsum("ki,ki->k", gap, gap)), 1e-12)
     on_line = length - (np.einsum("ki,ki->k", np.abs(t), e1) + np.einsum("ki,ki->k", np.abs(s), e2)) / length
     return np.maximum(np.maximum(on_first.max(axis=1), on_second.max(axis=1)), on_line)
+
+
+def relative(placements: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Placements (K, 3, 4) of the ``second`` geometries in the frames of the ``first`` (M₁⁻¹M₂)."""
+    R1T = placements[first, :3, :3].swapaxes(1, 2)
+    rotation = R1T @ placements[second, :3, :3]
+    offset = R1T @ (placements[second, :3, 3] - placements[first, :3, 3])[:, :, None]
+    return np.concatenate([rotation, offset], axis=2)
+
+
+def moved_points(
+    reference: CollisionDistances, rows: np.ndarray, before: np.ndarray, after: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``reference``'s witness points and normals of ``rows`` carried by the world displacement
+    W = M_after M_before⁻¹ of each pair's first body (the second moved with it)."""
+    first = reference.pairs[rows, 0]
+    turn = after[first, :3, :3] @ before[first, :3, :3].swapaxes(1, 2)
+    shift = after[first, :3, 3] - np.einsum("kij,kj->ki", turn, before[first, :3, 3])
+    point1, point2, normal = (array[rows] for array in reference.coal_points)
+    return (
+        np.einsum("kij,kj->ki", turn, point1) + shift,
+        np.einsum("kij,kj->ki", turn, point2) + shift,
+        np.einsum("kij,kj->ki", turn, normal),
+    )
 
 
 def bounding_radius(geometry: coal.CollisionGeometry) -> float:
@@ -365,43 +392,77 @@ class CollisionChecker:
         With ``max_distance`` None every pair goes through the narrow phase. Otherwise a pair goes
         through it only when every lower bound of its distance known without it is below
         ``max_distance``: its bounding spheres' gap and enclosing boxes' gap (``box_gap``), its
-        ``known_bounds`` entry (proven lower bounds, one per pair) and, from ``reference`` (distances at other placements), that distance less how far the
-        pair has moved since (``motion_bound``). The others get the largest of these bounds.
+        ``known_bounds`` entry (proven lower bounds, one per pair) and, from ``reference`` (distances at
+        other placements), that distance less how far the pair has moved since (``motion_bound``). The
+        others get the largest of these bounds. A pair whose bodies have not moved relative to each
+        other since ``reference`` (``rigid_since``), and that it computed exactly, keeps its distance
+        and its witness points moved with the bodies: coal's result for the same relative placement.
         """
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         n = len(self.pairs)
         placements, spheres = self.geometry_placements(), None
+        rigid = np.zeros(0, dtype=int)
         if max_distance is None:
             distance, exact = np.empty(n), np.ones(n, dtype=bool)
         else:
-            centres = placements[:, :3, 3]
-            distance = cdist(centres, centres).take(self.flat_pairs) - self.pair_reach
-            rows = np.flatnonzero(distance < max_distance)
-            boxed = box_gap(placements, self.pairs[rows], self.extents) - BOX_ROUNDING
-            distance[rows] = np.maximum(distance[rows], boxed)
-            if known_bounds is not None:
-                distance = np.maximum(distance, known_bounds)
-            if reference is not None and reference.placements is not None:
-                rows = np.flatnonzero(distance < max_distance)
-                moved = self.motion_bound(rows, reference.placements, placements)
-                distance[rows] = np.maximum(distance[rows], reference.distance[rows] - moved)
+            distance, rigid = self.bounds(placements, max_distance, known_bounds, reference)
             exact = distance < max_distance
-            spheres = SphereWitnesses(centres, self.pairs, self.pair_radii)
+            spheres = SphereWitnesses(placements[:, :3, 3], self.pairs, self.pair_radii)
+        exact[rigid] = False
         near = np.flatnonzero(exact)
         distance[near] = self.narrow_phase(near)
         witness_rows = near if max_distance is None else near[distance[near] < max_distance]
+        points = self.witness_points(witness_rows)
+        if len(rigid):
+            assert reference is not None and reference.placements is not None and max_distance is not None
+            distance[rigid], exact[rigid] = reference.distance[rigid], True
+            rigid = rigid[distance[rigid] < max_distance]
+            moved = moved_points(reference, rigid, reference.placements, placements)
+            for array, values in zip(points, moved, strict=True):
+                array[rigid] = values
+            witness_rows = np.concatenate([witness_rows, rigid])
         witnessed = np.zeros(n, dtype=bool)
         witnessed[witness_rows] = True
         return CollisionDistances(
-            distance,
-            self.pair_names,
-            self.pairs,
-            exact,
-            self.witness_points(witness_rows),
-            spheres,
-            witnessed,
-            placements,
+            distance, self.pair_names, self.pairs, exact, points, spheres, witnessed, placements
         )
+
+    def bounds(
+        self,
+        placements: np.ndarray,
+        max_distance: float,
+        known_bounds: np.ndarray | None,
+        reference: CollisionDistances | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The largest known lower bound of every pair's distance (see ``distances``), and the pairs
+        below ``max_distance`` that ``reference`` computed exactly at the same relative placement."""
+        centres = placements[:, :3, 3]
+        distance = cdist(centres, centres).take(self.flat_pairs) - self.pair_reach
+        rows = np.flatnonzero(distance < max_distance)
+        boxed = box_gap(placements, self.pairs[rows], self.extents) - BOX_ROUNDING
+        distance[rows] = np.maximum(distance[rows], boxed)
+        if known_bounds is not None:
+            distance = np.maximum(distance, known_bounds)
+        rigid = np.zeros(0, dtype=int)
+        if reference is not None and reference.placements is not None:
+            rows = np.flatnonzero(distance < max_distance)
+            moved = self.motion_bound(rows, reference.placements, placements)
+            distance[rows] = np.maximum(distance[rows], reference.distance[rows] - moved)
+            rows = rows[distance[rows] < max_distance]
+            # Reusable: computed exactly, with witness points wherever they are needed.
+            usable = reference.exact[rows] & (
+                reference._witnessed[rows] | (reference.distance[rows] >= max_distance)
+            )
+            rows = rows[usable]
+            rigid = rows[self.rigid_since(rows, reference.placements, placements)]
+        return distance, rigid
+
+    def rigid_since(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+        """Whether each pair's relative placement M₁⁻¹M₂ is the same (within ``RIGID_TOLERANCE``) in both
+        sets of placements (G, 4, 4): no joint between its bodies has moved."""
+        first, second = self.pairs[rows, 0], self.pairs[rows, 1]
+        change = relative(after, first, second) - relative(before, first, second)
+        return np.abs(change).reshape(len(rows), 12).max(axis=1, initial=0.0) <= RIGID_TOLERANCE
 
     def motion_bound(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """How far any point of the second body of each pair in ``rows`` has moved relative to the first

@@ -363,24 +363,34 @@ def evaluate(
         q, request.activation_distance, base, known_bounds, None if reference is None else reference.distances
     )
     data = robot.data
-    errors = [
-        pin.log6(target.actInv(data.oMf[f])).vector
-        for f, target in zip(request.frame_ids, request.frame_targets, strict=True)
-    ]
+    errors = frame_errors(request, data)
     com_xy = pin.centerOfMass(robot.model, data, configuration)[:2].copy() if request.support else None
     robot.invalidate_kinematics()
     violations = list(limit_violations(robot, q))
     close = np.flatnonzero(distances.distance < request.pair_margins - DISTANCE_TOLERANCE)
     violations += [f"collision:{'|'.join(distances.pair_names[k])}" for k in close]
-    for f, error in zip(request.frame_ids, errors, strict=True):
-        if (
-            np.linalg.norm(error[:3]) > FRAME_POSITION_TOLERANCE
-            or np.linalg.norm(error[3:]) > FRAME_ROTATION_TOLERANCE
-        ):
-            violations.append(f"fixed_frame:{robot.model.frames[f].name}")
+    violations += frame_violations(request, errors)
     if request.support is not None and not request.support.contains(com_xy, 1e-6):
         violations.append("balance:support_polygon")
     return Evaluation(configuration, distances, errors, com_xy, tuple(violations))
+
+
+def frame_errors(request: Request, data: pin.Data) -> list[np.ndarray]:
+    """log(M_f*⁻¹ M_f) (6,) of each fixed frame for the placements in ``data`` (kinematics done)."""
+    return [
+        pin.log6(target.actInv(data.oMf[f])).vector
+        for f, target in zip(request.frame_ids, request.frame_targets, strict=True)
+    ]
+
+
+def frame_violations(request: Request, errors: list[np.ndarray]) -> list[str]:
+    """The fixed frames whose ``errors`` exceed the position or rotation tolerance."""
+    return [
+        f"fixed_frame:{request.robot.model.frames[f].name}"
+        for f, error in zip(request.frame_ids, errors, strict=True)
+        if np.linalg.norm(error[:3]) > FRAME_POSITION_TOLERANCE
+        or np.linalg.norm(error[3:]) > FRAME_ROTATION_TOLERANCE
+    ]
 
 
 def limit_violations(robot: Robot, q: np.ndarray) -> list[str]:

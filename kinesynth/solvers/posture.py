@@ -29,6 +29,8 @@ from kinesynth.solvers.linearisation import (
     actuated,
     base_of,
     evaluate,
+    frame_errors,
+    frame_violations,
     limit_violations,
     make_request,
     solve_step,
@@ -189,9 +191,13 @@ def admissible_target(request: Request, start: np.ndarray, evaluation: Evaluatio
         target = target.copy()
         columns = request.robot.q_index[request.held]
         target[columns] = start[columns]
-    q = actuated(request, target)
-    if np.any(q < request.robot.lower) or np.any(q > request.robot.upper):
+    q, robot = actuated(request, target), request.robot
+    if np.any(q < robot.lower) or np.any(q > robot.upper):
         return None
+    if request.frame_ids:  # a moved fixed frame is found by kinematics alone, before any distance
+        data = robot.update_kinematics(q, base_of(request, target))
+        if frame_violations(request, frame_errors(request, data)):
+            return None
     reached = evaluate(request, target, reference=evaluation)
     return None if reached.violations else reached
 
