@@ -240,6 +240,13 @@ def workspace_cache(robot: Robot) -> WorkspaceCache:
     return _WORKSPACES[robot]
 
 
+def clear_workspaces(robot: Robot) -> None:
+    """Drop the posture QP workspaces of ``robot``: the next solves start cold. Warm-started solvers
+    (DAQP's active set) may end a QP on another of its solutions, or call it infeasible at another step,
+    depending on what was solved before; comparisons of two runs start both from here."""
+    _WORKSPACES.pop(robot, None)
+
+
 def resolve_frames(robot: Robot, fixed_frames: str | Sequence[str]) -> list[int]:
     """Frame ids of ``fixed_frames``: frame names, one name, or "feet" for the robot's soles."""
     if fixed_frames == "feet":
