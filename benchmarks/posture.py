@@ -476,7 +476,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--cvxpy-requests", type=int, default=None, help="requests per set for the cvxpy backend"
     )
     parser.add_argument("--seed", type=int, default=SEED)
-    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time or thread CPU time")
+    parser.add_argument(
+        "--clock", choices=sorted(CLOCKS), default="wall", help="wall time or thread CPU time"
+    )
     parser.add_argument(
         "--robots", default=",".join(ROBOTS), help=f"comma-separated robots (default {','.join(ROBOTS)})"
     )

@@ -147,7 +147,10 @@ def test_start_cache_follows_a_change_of_start(robots: dict[str, ks.Robot]) -> N
     for reached, target in zip(feet_placements(robot, result.q, result.base_pose), held, strict=True):
         assert np.linalg.norm(reached.translation - target.translation) < 1e-4
     first_feet = feet_placements(robot, first, None)
-    assert max(np.linalg.norm(a.translation - b.translation) for a, b in zip(held, first_feet, strict=True)) > 1e-2
+    assert (
+        max(np.linalg.norm(a.translation - b.translation) for a, b in zip(held, first_feet, strict=True))
+        > 1e-2
+    )
     # A start array changed in place between calls is a new start too.
     start = first.copy()
     project_posture(robot, q, start=start, **FEET)

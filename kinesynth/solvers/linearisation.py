@@ -316,7 +316,12 @@ def make_request(
     )
     start_configuration = robot.to_configuration(q_start, base_pose)
     state = start_state(
-        robot, start_configuration, frame_ids, float(margin), float(balance_margin) if balance else None, reuse
+        robot,
+        start_configuration,
+        frame_ids,
+        float(margin),
+        float(balance_margin) if balance else None,
+        reuse,
     )
     target = robot.to_configuration(q_desired, base_pose)
     request = Request(
