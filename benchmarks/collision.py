@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -31,6 +32,13 @@ RANDOM_POSTURES = 100
 SEED = 0
 #: Target time per call (µs); only talos has one.
 TARGETS_US = {"talos": 250.0}
+#: The interactive-speed target: at ``max_distance`` 0.02, at most this fraction of the peer, every set.
+TARGET_RATIO = 0.25
+TARGET_MAX_DISTANCE = 0.02
+#: The clock of every timing: wall time (the default) or this thread's CPU time (``--clock cpu``: on a
+#: machine shared with other processes, the time slices lost to them do not count).
+CLOCKS = {"wall": time.perf_counter_ns, "cpu": time.thread_time_ns}
+clock = CLOCKS["wall"]
 
 
 @dataclass(frozen=True)
@@ -54,9 +62,9 @@ def time_calls(call: Callable[[np.ndarray], object], postures: Sequence[np.ndarr
         for k, q in enumerate(postures):
             if before is not None:
                 before()
-            start = time.perf_counter_ns()
+            start = clock()
             call(q)
-            times[k] = time.perf_counter_ns() - start
+            times[k] = clock() - start
     finally:
         if gc_was_enabled:
             gc.enable()
@@ -135,7 +143,8 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
 def markdown(rows: Sequence[Row]) -> str:
     header = (
         "| robot | posture set | max_distance (m) | median µs | peer µs | peer + read-out µs | "
-        "ratio (ours / peer) | ratio (ours / peer + read-out) | narrow-phase pairs | target |"
+        "ratio (ours / peer) | ratio (ours / peer + read-out) | narrow-phase pairs | target | "
+        f"ratio target (≤ {TARGET_RATIO:g} at {TARGET_MAX_DISTANCE:g} m) |"
     )
     lines = [header, "|" + "---|" * header.count(" | ") + "---|"]
     for r in rows:
@@ -144,11 +153,15 @@ def markdown(rows: Sequence[Row]) -> str:
             "—" if target is None else f"≤ {target:.0f} µs: {'met' if r.ours_us <= target else 'missed'}"
         )
         limit = "None" if r.max_distance is None else f"{r.max_distance:g}"
+        ratio = r.ours_us / r.peer_us
+        ratio_verdict = (
+            ("met" if ratio <= TARGET_RATIO else "MISSED") if r.max_distance == TARGET_MAX_DISTANCE else "—"
+        )
         lines.append(
             f"| {r.robot} | {r.postures} | {limit} | {r.ours_us:.1f} | {r.peer_us:.1f} | "
             f"{r.peer_read_us:.1f} | "
             f"{r.ours_us / r.peer_us:.2f} | {r.ours_us / r.peer_read_us:.2f} | "
-            f"{r.narrow_pairs:g} / {r.active_pairs} | {verdict} |"
+            f"{r.narrow_pairs:g} / {r.active_pairs} | {verdict} | {ratio_verdict} |"
         )
     return "\n".join(lines)
 
@@ -156,12 +169,18 @@ def markdown(rows: Sequence[Row]) -> str:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="collision_distances vs pinocchio.computeDistances")
     parser.add_argument("--quick", action="store_true", help="fewer repeats and standing calls")
+    parser.add_argument(
+        "--clock", choices=sorted(CLOCKS), default="wall", help="wall time or thread CPU time"
+    )
     args = parser.parse_args(argv)
+    global clock
+    clock = CLOCKS[args.clock]
     repeats, standing_calls = (3, 50) if args.quick else (5, 200)
     rows = [row for name in ROBOTS for row in bench_robot(name, repeats, standing_calls)]
     print(
         f"## collision distances (median of {repeats} per-repeat medians; standing: {standing_calls} calls, "
-        f"FK cache cleared before each; random: {RANDOM_POSTURES} postures, seed {SEED})\n"
+        f"FK cache cleared before each; random: {RANDOM_POSTURES} postures, seed {SEED}; {args.clock} clock; "
+        f"load average {os.getloadavg()[0]:.1f})\n"
     )
     print(markdown(rows))
     print(
