@@ -19,7 +19,7 @@ from __future__ import annotations
 import weakref
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -175,6 +175,9 @@ class StartState:
     frame_targets: list[pin.SE3]
     support: SupportPolygon | None
     evaluation: Evaluation | None = None
+    #: The linearised QP's row blocks at the start, by trust-region radius and held joints: they do not
+    #: depend on the target (only the QP's gradient does).
+    blocks: dict[tuple[float, bytes], list[RowBlock]] = field(default_factory=dict)
 
 
 #: Start states per robot, keyed by start configuration, fixed frames, margin and balance margin.
@@ -437,7 +440,8 @@ def collision_rows(
 def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> QPProblem:
     """The linearised QP at ``evaluation`` in the step dv (over ``variable_columns``): joint limits,
     collision distances (padded to a power of two of at least ``COLLISION_SLOTS`` rows), fixed frames
-    and balance, stacked."""
+    and balance, stacked. At the start of a request from a cached start state the blocks are the
+    state's, built once (only the gradient depends on the target)."""
     robot, columns = request.robot, request.columns
     n, n_base = len(columns), len(columns) - robot.nq
     q = actuated(request, evaluation.configuration)
@@ -446,6 +450,20 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
     gradient = np.zeros(n)
     if not evaluation.violations:
         gradient[n_base:] = request.weights * (q - actuated(request, request.target))
+    state = request.start
+    if request.reuse and state is not None and evaluation is state.evaluation:
+        key = (float(radius), b"" if request.held is None else request.held.tobytes())
+        if key not in state.blocks:
+            state.blocks[key] = row_blocks(request, evaluation, radius)
+        return QPProblem(request.hessian, gradient, state.blocks[key])
+    return QPProblem(request.hessian, gradient, row_blocks(request, evaluation, radius))
+
+
+def row_blocks(request: Request, evaluation: Evaluation, radius: float) -> list[RowBlock]:
+    """The row blocks of the linearised QP at ``evaluation`` (see ``build_qp``)."""
+    robot, columns = request.robot, request.columns
+    n, n_base = len(columns), len(columns) - robot.nq
+    q = actuated(request, evaluation.configuration)
     near = int(np.count_nonzero(evaluation.distances.distance < request.activation_distance))
     slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(near, 1)))))
     blocks = [
@@ -477,7 +495,7 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
         blocks.append(
             rows.balance(robot, evaluation.configuration, request.support, evaluation.com_xy, columns)
         )
-    return QPProblem(request.hessian, gradient, blocks)
+    return blocks
 
 
 def solve_step(
