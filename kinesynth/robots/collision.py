@@ -85,17 +85,18 @@ def box_gap(placements: np.ndarray, pairs: np.ndarray, extents: np.ndarray) -> n
     separating-axis test's fifteen, so it is a lower bound, not the boxes' distance).
     """
     first, second = pairs[:, 0], pairs[:, 1]
-    R1, R2 = placements[first, :3, :3], placements[second, :3, :3]
+    one, two = placements[first], placements[second]
+    R1T, R2 = one[:, :3, :3].swapaxes(1, 2), two[:, :3, :3]
     e1, e2 = extents[first], extents[second]
-    gap = placements[second, :3, 3] - placements[first, :3, 3]
-    t = np.einsum("kji,kj->ki", R1, gap)  # the centre gap on the axes of box 1, and of box 2
-    s = np.einsum("kji,kj->ki", R2, gap)
-    M = np.abs(np.einsum("kji,kjl->kil", R1, R2))  # |R1ᵀR2|: the axes of box 2 on those of box 1
-    on_first = np.abs(t) - e1 - np.einsum("kij,kj->ki", M, e2)
-    on_second = np.abs(s) - e2 - np.einsum("kij,ki->kj", M, e1)
-    length = np.maximum(np.sqrt(np.einsum("ki,ki->k", gap, gap)), 1e-12)
-    on_line = length - (np.einsum("ki,ki->k", np.abs(t), e1) + np.einsum("ki,ki->k", np.abs(s), e2)) / length
-    return np.maximum(np.maximum(on_first.max(axis=1), on_second.max(axis=1)), on_line)
+    gap = (two[:, :3, 3] - one[:, :3, 3])[:, :, None]
+    t = np.abs(R1T @ gap)[..., 0]  # the centre gap on the axes of box 1, and of box 2
+    s = np.abs(R2.swapaxes(1, 2) @ gap)[..., 0]
+    M = np.abs(R1T @ R2)  # |R1ᵀR2|: the axes of box 2 on those of box 1
+    on_first = (t - e1 - (M @ e2[:, :, None])[..., 0]).max(axis=1)
+    on_second = (s - e2 - (e1[:, None, :] @ M)[:, 0]).max(axis=1)
+    length = np.maximum(np.sqrt((gap[..., 0] ** 2).sum(axis=1)), 1e-12)
+    on_line = length - ((t * e1).sum(axis=1) + (s * e2).sum(axis=1)) / length
+    return np.maximum(np.maximum(on_first, on_second), on_line)
 
 
 def relative(placements: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
