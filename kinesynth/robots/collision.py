@@ -2,8 +2,9 @@
 
 Each link's collision meshes are replaced by their convex hull ("enclosing convex polyhedra");
 primitives (boxes, cylinders, spheres, capsules) are kept. Distances between convex shapes come from
-coal's GJK/EPA through Pinocchio; pairs that a proven lower bound (bounding spheres, bounds carried
-from a nearby posture) places beyond the distance of interest skip it.
+coal's GJK/EPA through Pinocchio; pairs that a proven lower bound (bounding spheres, enclosing boxes,
+bounds carried from a nearby posture) places beyond the distance of interest skip it, and pairs whose
+bodies have not moved relative to each other since a reference keep its distance.
 """
 
 from __future__ import annotations
@@ -157,8 +158,10 @@ class CollisionDistances:
 
     ``normal`` points from body 1 to body 2, so that the distance grows along ``normal`` applied to
     ``point2``. Pairs that skipped the narrow phase (``exact`` False) carry the largest proven lower
-    bound of their distance (bounding-sphere gap, known bounds, a reference distance less the motion
-    since), which is at least the ``max_distance`` asked for. Witness points and normals are coal's for
+    bound of their distance (bounding-sphere gap, enclosing-box gap, known bounds, a reference distance
+    less the motion since), which is at least the ``max_distance`` asked for. ``exact`` pairs carry coal's
+    distance: computed now, or at a reference placement where the pair's relative placement was the same
+    (within 1e-12). Witness points and normals are coal's for
     the ``witnessed`` pairs (the exact pairs closer than ``max_distance``, or every pair without one);
     every other pair, exact or not, gets points on its bounding spheres (computed when first asked
     for), whose gap is not its distance.
