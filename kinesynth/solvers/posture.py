@@ -30,7 +30,6 @@ from kinesynth.solvers.linearisation import (
     base_of,
     evaluate,
     frame_errors,
-    frame_violations,
     limit_violations,
     make_request,
     solve_step,
@@ -56,6 +55,8 @@ OBJECTIVE_TOLERANCE = 1e-10
 CORRECTIONS = 3
 #: A feasible iterate is final when its step would gain less than this fraction of the objective.
 SETTLED = 1e-2
+#: A request is returned as it is only when its fixed frames are within this of the start's (m, rad).
+HELD_FRAME_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -179,8 +180,11 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
 
 
 def admissible_target(request: Request, start: np.ndarray, evaluation: Evaluation) -> Evaluation | None:
-    """The evaluation of the request itself (held joints at their start values) when it is feasible, the
-    projection's optimum (objective zero on every free joint); None when it is not.
+    """The evaluation of the request itself (held joints at their start values) when it is feasible and
+    leaves the fixed frames where the start has them (within ``HELD_FRAME_TOLERANCE``): the projection's
+    optimum (objective zero on every free joint); None otherwise. A request that moves a fixed frame,
+    even within the verification tolerance, goes through the SQP, which puts the frame back (so that
+    a session of edits, each from the last, does not drift by a tolerance per edit).
 
     Its distances are bounded from the start's (``evaluation``) less each pair's motion since, so that
     pairs an edit did not bring near skip the narrow phase; every pair within the activation distance
@@ -196,7 +200,8 @@ def admissible_target(request: Request, start: np.ndarray, evaluation: Evaluatio
         return None
     if request.frame_ids:  # a moved fixed frame is found by kinematics alone, before any distance
         data = robot.update_kinematics(q, base_of(request, target))
-        if frame_violations(request, frame_errors(request, data)):
+        errors = frame_errors(request, data)
+        if max((float(np.abs(error).max()) for error in errors), default=0.0) > HELD_FRAME_TOLERANCE:
             return None
     reached = evaluate(request, target, reference=evaluation)
     return None if reached.violations else reached
