@@ -17,8 +17,9 @@ frames, balance), with its elastic relaxation for infeasible iterates, solved in
 from __future__ import annotations
 
 import weakref
+from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -97,6 +98,9 @@ BACKENDS = tuple(QP_BACKENDS)
 #: The most SQP iterations a request may ask for.
 MAX_ITERATIONS_CAP = 100_000
 
+#: Start states kept per robot (most recently used first out): an editor alternates between a few.
+START_CACHE_SIZE = 8
+
 
 @dataclass
 class Request:
@@ -119,6 +123,13 @@ class Request:
     #: the first time that QP is infeasible: its conflict (limits, frames, pairs that cannot all move
     #: apart) tends to last the whole restoration, and proving infeasibility costs OSQP iterations.
     restore_exactly: bool = True
+    #: What the start posture gives (frame placements, support polygon, its evaluation), possibly shared
+    #: with earlier requests from the same start (see ``start_state``).
+    start: StartState | None = None
+    #: Whether evaluations bound the distances of pairs from a reference evaluation (a nearby iterate,
+    #: the start) to spare their narrow phase. False computes every pair near the activation distance
+    #: from its bounding volumes alone; the results are the same (the reference path of the tests).
+    reuse: bool = True
 
     @property
     def activation_distance(self) -> float:
@@ -153,6 +164,74 @@ class Evaluation:
     violations: tuple[str, ...]
 
 
+@dataclass
+class StartState:
+    """What a request computes at its start posture, reused by the requests that follow from the same
+    start with the same fixed frames, margins and balance (an editor's session): the fixed frames'
+    target placements, the support polygon (shrunk by the balance margin) and, once computed, the
+    evaluation at the start."""
+
+    configuration: np.ndarray
+    frame_targets: list[pin.SE3]
+    support: SupportPolygon | None
+    evaluation: Evaluation | None = None
+    #: The linearised QP's row blocks at the start, by trust-region radius and held joints: they do not
+    #: depend on the target (only the QP's gradient does).
+    blocks: dict[tuple[float, bytes], list[RowBlock]] = field(default_factory=dict)
+
+
+#: Start states per robot, keyed by start configuration, fixed frames, margin and balance margin.
+_STARTS: weakref.WeakKeyDictionary[Robot, OrderedDict[tuple, StartState]] = weakref.WeakKeyDictionary()
+
+
+def start_state(
+    robot: Robot,
+    configuration: np.ndarray,
+    frame_ids: list[int],
+    margin: float,
+    balance_margin: float | None,
+    reuse: bool = True,
+) -> StartState:
+    """The :class:`StartState` of ``configuration``: from the robot's cache when a request with the same
+    start configuration, frame ids, margin and balance margin (None: no balance) made one, else computed
+    (and, with ``reuse``, cached). Any change of these keys misses the cache, so a state is never stale."""
+    key = (configuration.tobytes(), tuple(frame_ids), float(margin), balance_margin)
+    cache = _STARTS.setdefault(robot, OrderedDict())
+    if reuse and key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    data = robot.update_kinematics(configuration[robot.q_index], base_of_robot(robot, configuration))
+    frame_targets = [data.oMf[f].copy() for f in frame_ids]
+    support = (
+        None
+        if balance_margin is None
+        else support_polygon(robot.model, robot.collision_model, data, frame_ids).shrunk(balance_margin)
+    )
+    state = StartState(configuration.copy(), frame_targets, support)
+    if reuse:
+        cache[key] = state
+        while len(cache) > START_CACHE_SIZE:
+            cache.popitem(last=False)
+    return state
+
+
+def clear_start_states(robot: Robot) -> None:
+    """Forget the cached start states of ``robot`` (they are keyed exactly, so this is never needed for
+    correctness; it frees memory)."""
+    _STARTS.pop(robot, None)
+
+
+def start_evaluation(request: Request, configuration: np.ndarray) -> Evaluation:
+    """The evaluation at ``configuration``: the start state's when it is the request's start (computed
+    once per start state), else a fresh one."""
+    state = request.start
+    if state is None or not np.array_equal(configuration, state.configuration):
+        return evaluate(request, configuration)
+    if state.evaluation is None or not request.reuse:
+        state.evaluation = evaluate(request, configuration)
+    return state.evaluation
+
+
 #: Persistent QP workspaces per robot, by problem pattern (OSQP's factorisation, DAQP's active set).
 _WORKSPACES: weakref.WeakKeyDictionary[Robot, WorkspaceCache] = weakref.WeakKeyDictionary()
 
@@ -162,6 +241,13 @@ def workspace_cache(robot: Robot) -> WorkspaceCache:
     if robot not in _WORKSPACES:
         _WORKSPACES[robot] = WorkspaceCache()
     return _WORKSPACES[robot]
+
+
+def clear_workspaces(robot: Robot) -> None:
+    """Drop the posture QP workspaces of ``robot``: the next solves start cold. Warm-started solvers
+    (DAQP's active set) may end a QP on another of its solutions, or call it infeasible at another step,
+    depending on what was solved before; comparisons of two runs start both from here."""
+    _WORKSPACES.pop(robot, None)
 
 
 def resolve_frames(robot: Robot, fixed_frames: str | Sequence[str]) -> list[int]:
@@ -207,8 +293,12 @@ def make_request(
     max_iterations: int,
     balance_margin: float,
     held: np.ndarray | None = None,
+    reuse: bool = True,
 ) -> tuple[Request, np.ndarray]:
-    """Check every argument and return the request and the starting configuration."""
+    """Check every argument and return the request and the starting configuration.
+
+    ``reuse``: take the start's frame placements, support polygon and evaluation from the robot's start
+    cache when an earlier request from the same start made them (``start_state``)."""
     q_desired = check_posture(q_desired, robot.joint_names, "q_desired", robot.name)
     margin = check_nonnegative(margin, "margin", unit="m")
     backend = check_choice(backend, "backend", BACKENDS)
@@ -228,12 +318,13 @@ def make_request(
         else check_posture(start, robot.joint_names, "start", robot.name)
     )
     start_configuration = robot.to_configuration(q_start, base_pose)
-    data = robot.update_kinematics(q_start, base_pose)
-    frame_targets = [data.oMf[f].copy() for f in frame_ids]
-    support = (
-        support_polygon(robot.model, robot.collision_model, data, frame_ids).shrunk(balance_margin)
-        if (balance)
-        else None
+    state = start_state(
+        robot,
+        start_configuration,
+        frame_ids,
+        float(margin),
+        float(balance_margin) if balance else None,
+        reuse,
     )
     target = robot.to_configuration(q_desired, base_pose)
     request = Request(
@@ -243,12 +334,14 @@ def make_request(
         float(margin),
         robot.pair_margins(float(margin)),
         frame_ids,
-        frame_targets,
-        support,
+        state.frame_targets,
+        state.support,
         free_base,
         backend,
         int(max_iterations),
         None if held is None or not np.any(held) else np.asarray(held, dtype=bool),
+        start=state,
+        reuse=bool(reuse),
     )
     return request, start_configuration
 
@@ -258,7 +351,11 @@ def actuated(request: Request, configuration: np.ndarray) -> np.ndarray:
 
 
 def base_of(request: Request, configuration: np.ndarray) -> np.ndarray | None:
-    return configuration[:7].copy() if request.robot.has_floating_base else None
+    return base_of_robot(request.robot, configuration)
+
+
+def base_of_robot(robot: Robot, configuration: np.ndarray) -> np.ndarray | None:
+    return configuration[:7].copy() if robot.has_floating_base else None
 
 
 def evaluate(
@@ -275,28 +372,40 @@ def evaluate(
     """
     robot = request.robot
     q, base = actuated(request, configuration), base_of(request, configuration)
+    if reference is None or not request.reuse:
+        reference = None
     distances = robot.collision_distances(
         q, request.activation_distance, base, known_bounds, None if reference is None else reference.distances
     )
     data = robot.data
-    errors = [
-        pin.log6(target.actInv(data.oMf[f])).vector
-        for f, target in zip(request.frame_ids, request.frame_targets, strict=True)
-    ]
+    errors = frame_errors(request, data)
     com_xy = pin.centerOfMass(robot.model, data, configuration)[:2].copy() if request.support else None
     robot.invalidate_kinematics()
     violations = list(limit_violations(robot, q))
     close = np.flatnonzero(distances.distance < request.pair_margins - DISTANCE_TOLERANCE)
     violations += [f"collision:{'|'.join(distances.pair_names[k])}" for k in close]
-    for f, error in zip(request.frame_ids, errors, strict=True):
-        if (
-            np.linalg.norm(error[:3]) > FRAME_POSITION_TOLERANCE
-            or np.linalg.norm(error[3:]) > FRAME_ROTATION_TOLERANCE
-        ):
-            violations.append(f"fixed_frame:{robot.model.frames[f].name}")
+    violations += frame_violations(request, errors)
     if request.support is not None and not request.support.contains(com_xy, 1e-6):
         violations.append("balance:support_polygon")
     return Evaluation(configuration, distances, errors, com_xy, tuple(violations))
+
+
+def frame_errors(request: Request, data: pin.Data) -> list[np.ndarray]:
+    """log(M_f*⁻¹ M_f) (6,) of each fixed frame for the placements in ``data`` (kinematics done)."""
+    return [
+        pin.log6(target.actInv(data.oMf[f])).vector
+        for f, target in zip(request.frame_ids, request.frame_targets, strict=True)
+    ]
+
+
+def frame_violations(request: Request, errors: list[np.ndarray]) -> list[str]:
+    """The fixed frames whose ``errors`` exceed the position or rotation tolerance."""
+    return [
+        f"fixed_frame:{request.robot.model.frames[f].name}"
+        for f, error in zip(request.frame_ids, errors, strict=True)
+        if np.linalg.norm(error[:3]) > FRAME_POSITION_TOLERANCE
+        or np.linalg.norm(error[3:]) > FRAME_ROTATION_TOLERANCE
+    ]
 
 
 def limit_violations(robot: Robot, q: np.ndarray) -> list[str]:
@@ -331,7 +440,8 @@ def collision_rows(
 def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> QPProblem:
     """The linearised QP at ``evaluation`` in the step dv (over ``variable_columns``): joint limits,
     collision distances (padded to a power of two of at least ``COLLISION_SLOTS`` rows), fixed frames
-    and balance, stacked."""
+    and balance, stacked. At the start of a request from a cached start state the blocks are the
+    state's, built once (only the gradient depends on the target)."""
     robot, columns = request.robot, request.columns
     n, n_base = len(columns), len(columns) - robot.nq
     q = actuated(request, evaluation.configuration)
@@ -340,6 +450,20 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
     gradient = np.zeros(n)
     if not evaluation.violations:
         gradient[n_base:] = request.weights * (q - actuated(request, request.target))
+    state = request.start
+    if request.reuse and state is not None and evaluation is state.evaluation:
+        key = (float(radius), b"" if request.held is None else request.held.tobytes())
+        if key not in state.blocks:
+            state.blocks[key] = row_blocks(request, evaluation, radius)
+        return QPProblem(request.hessian, gradient, state.blocks[key])
+    return QPProblem(request.hessian, gradient, row_blocks(request, evaluation, radius))
+
+
+def row_blocks(request: Request, evaluation: Evaluation, radius: float) -> list[RowBlock]:
+    """The row blocks of the linearised QP at ``evaluation`` (see ``build_qp``)."""
+    robot, columns = request.robot, request.columns
+    n, n_base = len(columns), len(columns) - robot.nq
+    q = actuated(request, evaluation.configuration)
     near = int(np.count_nonzero(evaluation.distances.distance < request.activation_distance))
     slots = max(COLLISION_SLOTS, 1 << int(np.ceil(np.log2(max(near, 1)))))
     blocks = [
@@ -371,7 +495,7 @@ def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP)
         blocks.append(
             rows.balance(robot, evaluation.configuration, request.support, evaluation.com_xy, columns)
         )
-    return QPProblem(request.hessian, gradient, blocks)
+    return blocks
 
 
 def solve_step(
