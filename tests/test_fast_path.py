@@ -202,3 +202,18 @@ def test_box_gap_is_a_lower_bound_and_exact_for_facing_boxes() -> None:
         transforms = [coal.Transform3s(p[:3, :3], p[:3, 3]) for p in placements]
         coal.distance(boxes[0], transforms[0], boxes[1], transforms[1], request, result)
         assert box_gap(placements, pairs, extents)[0] <= result.min_distance + 1e-9  # GJK tolerance
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp"])
+def test_a_request_gives_the_same_posture_whatever_was_solved_before(backend: str) -> None:
+    """Warm starts do not leak between requests: each result equals the one from fresh workspaces.
+    (Before each request's first QP started cold, one of these g1 edits ended 0.3 rad away.)"""
+    robot = ks.load_robot("g1")
+    standing = robot.posture("standing")
+    edits = near_edits(robot, seed=3, count=12)
+    options = {**FEET, "start": standing, "backend": backend}
+    in_sequence = [project_posture(robot, q, **options).q for q in edits]
+    for index, (q, expected) in enumerate(zip(edits, in_sequence, strict=True)):
+        clear_workspaces(robot)
+        alone = project_posture(robot, q, **options).q
+        assert np.max(np.abs(alone - expected)) <= 1e-9, f"edit {index} depends on the requests before it"

@@ -36,6 +36,7 @@ from kinesynth.solvers.linearisation import (
     start_evaluation,
     variable_columns,
     violation,
+    workspace_cache,
 )
 from kinesynth.solvers.qp import QPResult, Status
 from kinesynth.validation import check_array, check_bool, check_names, check_posture
@@ -132,8 +133,10 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
 
     A step is accepted when it lowers the constraint violation or, from a feasible iterate, keeps it
     feasible and lowers the objective; otherwise the trust region halves. The iteration ends at a
-    feasible iterate whose step vanishes or whose trust region has collapsed.
+    feasible iterate whose step vanishes or whose trust region has collapsed. Its first QP starts cold,
+    so that the result does not depend on the requests solved before (warm starts only within a request).
     """
+    workspace_cache(request.robot).forget_warm_starts()
     evaluation = start_evaluation(request, start)
     requested = requested_violations(request, start, evaluation)
     if np.array_equal(start, request.target):

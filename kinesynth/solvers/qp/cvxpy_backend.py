@@ -21,6 +21,9 @@ class CvxpyWorkspace:
         self.shape = problem.shape
         self.solves = 0
 
+    def forget(self) -> None:
+        """Nothing to forget: every solve is formulated afresh."""
+
     def solve(self, problem: QPProblem) -> RawSolution:
         import cvxpy as cp
 

@@ -49,6 +49,10 @@ class DAQPWorkspace:
         sense[np.abs(upper - lower) <= 1e-12] = DAQP_EQUALITY
         return sense
 
+    def forget(self) -> None:
+        """Start the next solve cold (no active set carried over)."""
+        self._warm[:] = 0
+
     def solve(self, problem: QPProblem) -> RawSolution:
         lower = np.maximum(problem.lower, -INFINITE, out=self._bounds[0])
         upper = np.minimum(problem.upper, INFINITE, out=self._bounds[1])

@@ -80,6 +80,11 @@ class OSQPWorkspace:
         n, m = problem.n, problem.m
         return csc_with_pattern(Px, self._P_index, (n, n)), csc_with_pattern(Ax, self._A_index, (m, n))
 
+    def forget(self) -> None:
+        """Start the next solve cold, as a fresh workspace: OSQP's iterates and its adapted step size ρ
+        both carry over between solves, so the solver is set up again at the next solve."""
+        self._solver = None
+
     def solve(self, problem: QPProblem) -> RawSolution:
         """Solve ``problem`` (whose pattern is this workspace's), warm-started from the last solve."""
         with quiet():

@@ -86,6 +86,13 @@ class WorkspaceCache:
             self._workspaces.move_to_end(key)
         return found
 
+    def forget_warm_starts(self) -> None:
+        """Make the next solve of every workspace start cold, as a fresh workspace would (DAQP keeps its
+        allocations; OSQP is set up again, since its adapted step size carries over too). A request that starts here gets the same result whatever was solved
+        before it: warm-started solvers may otherwise end a degenerate QP on another of its solutions."""
+        for workspace in self._workspaces.values():
+            workspace.forget()
+
     def items(self) -> list[tuple[tuple, Workspace]]:
         """(key, workspace) pairs, oldest first; a key is (backend, problem key)."""
         return list(self._workspaces.items())
