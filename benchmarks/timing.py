@@ -31,6 +31,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import pinocchio as pin
 import toppra
 import toppra.algorithm
 import toppra.constraint as tc
@@ -47,7 +48,19 @@ TARGET_RATIO = 1.2
 
 
 PROJECTION_SAMPLES = (100, 250, 500, 1000, 2000)
-PROJECTION_SWEEP = {"arm_left_2_joint": 0.0, "arm_left_3_joint": -0.8, "arm_left_4_joint": -0.5}
+#: The arm poses at the middle of the talos sweeps: grazing (the forearm reaches about 8 mm into the
+#: torso) and deep (the hand about 3 cm into the torso).
+PROJECTION_SWEEPS = {
+    "grazing": {"arm_left_2_joint": 0.0, "arm_left_3_joint": -0.8, "arm_left_4_joint": -0.5},
+    "deep": {
+        "arm_left_1_joint": -0.8,
+        "arm_left_2_joint": 0.3,
+        "arm_left_3_joint": -0.8,
+        "arm_left_4_joint": -2.0,
+    },
+}
+#: project_trajectory's target per sample, as a fraction of one all-pairs narrow phase (issue 19).
+PROJECTION_TARGET = 0.1
 
 
 def waypoints(robot: ks.Robot) -> np.ndarray:
@@ -146,11 +159,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     projection_benchmark(args.quick)
 
 
-def arm_sweep(robot: ks.Robot, samples: int) -> ks.Trajectory:
+def arm_sweep(robot: ks.Robot, samples: int, case: str = "grazing") -> ks.Trajectory:
     """Talos standing; the left arm swings into the torso and back in the middle third (3 s)."""
     standing = robot.posture("standing")
     middle = standing.copy()
-    for joint, value in PROJECTION_SWEEP.items():
+    for joint, value in PROJECTION_SWEEPS[case].items():
         middle[robot.joint_index(joint)] = value
     motion = ks.KeyframeMotion(
         [0.0, 1.0, 1.5, 2.0, 3.0],
@@ -161,30 +174,54 @@ def arm_sweep(robot: ks.Robot, samples: int) -> ks.Trajectory:
     return motion.sample((samples - 1) / 3.0)
 
 
+def narrow_phase(robot: ks.Robot) -> Callable[[], object]:
+    """One all-pairs narrow phase of ``robot`` at standing: ``pin.computeDistances`` over every active pair
+    (forward kinematics and geometry placements included), the unit of the latency targets."""
+    model, geometry = robot.model, robot.collision_model
+    data, geometry_data = model.createData(), pin.GeometryData(geometry)
+    configuration = robot.to_configuration(robot.posture("standing"))
+    return functools.partial(pin.computeDistances, model, data, geometry, geometry_data, configuration)
+
+
 def projection_benchmark(quick: bool) -> None:
-    """project_trajectory on talos (32 joints) for 100 to 2000 samples: the growth with the length."""
+    """project_trajectory on talos (32 joints) for 100 to 2000 samples, grazing and deep sweeps: the time
+    per sample against one all-pairs narrow phase measured in the same run (interleaved, medians), and
+    the growth with the length."""
     robot = ks.load_robot("talos")
-    repeats = 1 if quick else 3
-    print(f"\nproject_trajectory, talos ({robot.nq} joints), arm swept into the torso, median of {repeats}\n")
+    repeats = 1 if quick else 5
+    peer = narrow_phase(robot)
     print(
-        "| samples | samples below margin | ms | ms per sample | SQP iterations | changed samples | target |"
+        f"\nproject_trajectory, talos ({robot.nq} joints, {len(robot.collision_pairs)} active pairs), "
+        f"left arm swept into the torso and back, median of {repeats}; the unit is one all-pairs narrow "
+        "phase at standing (pin.computeDistances), timed between the projections\n"
     )
-    print("|---:|---:|---:|---:|---:|---:|---|")
-    for samples in PROJECTION_SAMPLES[:3] if quick else PROJECTION_SAMPLES:
-        traj = arm_sweep(robot, samples)
-        below = sum(
-            robot.collision_distances(q, max_distance=0.02).min_distance < 0.01 for q in traj.positions
-        )
-        times, result = [], None
-        for _ in range(repeats):
-            start = time.perf_counter()
+    print(
+        "| case | samples | deepest (mm) | samples below margin | ms | narrow phase (ms) | per sample / narrow phase "
+        "| target | SQP iterations | changed samples |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|")
+    for case in PROJECTION_SWEEPS:
+        per_sample = {}
+        for samples in PROJECTION_SAMPLES[:3] if quick else PROJECTION_SAMPLES:
+            traj = arm_sweep(robot, samples, case)
+            depth = [robot.collision_distances(q, max_distance=0.02).min_distance for q in traj.positions]
             result = ks.project_trajectory(robot, traj, margin=0.01)
-            times.append(time.perf_counter() - start)
-        ms = statistics.median(times) * 1e3
-        target = f"<= 100 ms ({'ok' if ms <= 100 else 'MISSED'})" if samples == 500 else ""
+            ours, unit = median_seconds(
+                [lambda t=traj: ks.project_trajectory(robot, t, margin=0.01), peer], repeats
+            )
+            ratio = ours / samples / unit
+            per_sample[samples] = ours / samples
+            status = "ok" if ratio <= PROJECTION_TARGET else "MISSED"
+            print(
+                f"| {case} | {samples} | {-1e3 * min(depth):.1f} | {sum(d < 0.01 for d in depth)} | "
+                f"{ours * 1e3:.0f} | {unit * 1e3:.2f} | {ratio:.3f} | <= {PROJECTION_TARGET:g} ({status}) | "
+                f"{result.iterations} | {result.changed_samples} |",
+                flush=True,
+            )
+        lengths = sorted(per_sample)
         print(
-            f"| {samples} | {below} | {ms:.0f} | {ms / samples:.2f} | {result.iterations} | "
-            f"{result.changed_samples} | {target} |"
+            f"\n{case}: time per sample at {lengths[-1]} samples / at {lengths[0]}: "
+            f"{per_sample[lengths[-1]] / per_sample[lengths[0]]:.2f} (1 = linear in samples)\n"
         )
 
 

@@ -146,6 +146,16 @@ def make_problem(
     )
 
 
+#: Per sample, evaluations at trial positions of rejected steps (their collision rows join the next QPs).
+Cuts = dict[int, list[linearisation.Evaluation]]
+#: The SQP stops when ``STALL_ITERATIONS`` iterations have not cut the total violation below
+#: ``STALL_FACTOR`` of what it was.
+STALL_ITERATIONS = 6
+STALL_FACTOR = 0.5
+#: The most cuts kept per sample (the latest).
+MAX_CUTS = 4
+
+
 @dataclass(frozen=True)
 class Screened:
     """A sample cleared without the narrow phase: within the limits, and every pair's distance at least
@@ -209,8 +219,11 @@ def evaluate_samples(
 def sweep_drift(robot: Robot, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """For the selected samples t, |q_t − q_(t−1)| · pair_sweep: how far each pair's distance can have
     changed since the sample before (zero for the first sample)."""
-    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))
-    return steps[rows] @ robot.pair_sweep
+    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))[rows]
+    drift = np.zeros((len(steps), robot.pair_sweep.shape[1]))
+    moving = np.flatnonzero(steps.any(axis=1))  # samples at rest (often most of them) drift by zero
+    drift[moving] = steps[moving] @ robot.pair_sweep
+    return drift
 
 
 def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples: range) -> None:
@@ -222,21 +235,27 @@ def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples
             evaluations[t] = full_evaluation(problem, positions[t], evaluation.bounds)
 
 
-def collision_block(problem: Problem, evaluations: list, samples: range) -> RowBlock:
-    """Stacked linearised collision rows of the ``samples`` (block diagonal over time, soft)."""
+def collision_block(
+    problem: Problem, positions: np.ndarray, evaluations: list, samples: range, cuts: Cuts | None = None
+) -> RowBlock:
+    """Stacked linearised collision rows of the ``samples`` (block diagonal over time, soft): each
+    sample's rows at its current positions, and those of its ``cuts`` (rows linearised at rejected trial
+    positions q_c, shifted to the current q: d_c + g_c·(q + δ − q_c) ≥ margin)."""
     n = problem.shape[1]
     width = len(samples) * n
     columns = linearisation.variable_columns(problem.request)
     blocks, offsets, lowers, names = [], [], [], []
     for i, t in enumerate(samples):
         # ``detailed`` ran first: a sample still screened has every pair beyond the activation distance.
-        if isinstance(evaluations[t], Screened):
-            continue
-        block = linearisation.collision_rows(problem.request, evaluations[t], columns, linearisation.MAX_STEP)
-        if block.shape[0]:
+        here = [] if isinstance(evaluations[t], Screened) else [evaluations[t]]
+        for evaluation in here + list(() if cuts is None else cuts.get(t, ())):
+            block = linearisation.collision_rows(problem.request, evaluation, columns, linearisation.MAX_STEP)
+            if not block.shape[0]:
+                continue
+            shift = positions[t] - linearisation.actuated(problem.request, evaluation.configuration)
             blocks.append(block.A)
             offsets.append(i * n)
-            lowers.append(block.lower)
+            lowers.append(block.lower - block.A @ shift)
             names += [f"sample {t}: {name}" for name in block.names]
     if not blocks:
         return RowBlock(sp.csr_matrix((0, width)), np.zeros(0), np.zeros(0), (), soft=True)
@@ -286,7 +305,12 @@ def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, ex
 
 
 def build_qp(
-    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range
+    problem: Problem,
+    positions: np.ndarray,
+    evaluations: list,
+    radius: float,
+    free: range,
+    cuts: Cuts | None = None,
 ) -> SegmentQP:
     """The sparse QP for the ``free`` samples around ``positions``, stacked from the row families.
 
@@ -298,7 +322,7 @@ def build_qp(
     extended = range(max(free.start - 1, 0), min(free.stop + 1, T))
     E, F = len(extended), len(free)
     detailed(problem, positions, evaluations, free)
-    collisions = collision_block(problem, evaluations, free)
+    collisions = collision_block(problem, positions, evaluations, free, cuts)
     joints = segment_joints(problem, positions, collisions.A, extended)
     n = len(joints)
     C = collisions.A[:, (np.arange(F)[:, None] * n_all + joints).ravel()]
@@ -339,7 +363,12 @@ def segment_cache(robot: Robot) -> WorkspaceCache:
 
 
 def solve_step(
-    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, flags: np.ndarray
+    problem: Problem,
+    positions: np.ndarray,
+    evaluations: list,
+    radius: float,
+    flags: np.ndarray,
+    cuts: Cuts | None = None,
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """One SQP step: the correction δ (T, n), solved segment by segment around the flagged samples
     (each in its elastic form, collision rows relaxed), and the names of the rows it leaves active."""
@@ -347,11 +376,13 @@ def solve_step(
     active: list[str] = []
     cache = segment_cache(problem.robot)
     for free in segments(flags, WINDOW):
-        segment = build_qp(problem, positions, evaluations, radius, free)
+        segment = build_qp(problem, positions, evaluations, radius, free, cuts)
         if not len(segment.joints):
             continue
         relaxed = segment.problem.elastic(linearisation.ELASTIC_PENALTY, linearisation.ELASTIC_CURVATURE)
         result = solve(relaxed, problem.backend, cache)
+        if result.status == Status.FAILED and problem.backend == "osqp":
+            result = solve(relaxed, "cvxpy")  # ADMM ran out of iterations; the interior point never stalls
         if result.status != Status.SOLVED:
             raise InfeasibleError(
                 f"the trajectory QP of samples {free.start}-{free.stop - 1} could not be solved "
@@ -389,19 +420,31 @@ def total_violation(problem: Problem, evaluations: list) -> float:
     )
 
 
-def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
-    """Trust-region SQP over all samples from the (clipped) input; accepts steps that lower the violation."""
+def sqp(
+    problem: Problem, max_iterations: int, start: np.ndarray | None = None
+) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
+    """Trust-region SQP over all samples from ``start`` (default the clipped input); accepts steps that
+    lower the violation.
+
+    A rejected step leaves cuts for the samples it left in violation: the collision rows at its trial
+    positions join the following QPs of the sample until a step is accepted, so that a pair the step
+    brought into contact, or a distance that grew less than its linearisation promised (faces sliding on
+    faces, a kink where the closest features change), constrains the next, shorter step too. A distance
+    between convex bodies is concave across such kinks, where each linearisation over-estimates it: the
+    bundle of them is the closer model.
+    """
     robot = problem.robot
-    positions = problem.reference.copy()
+    positions = (problem.reference if start is None else start).copy()
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     violations = verify(problem, positions, evaluations)
     active: tuple[str, ...] = ()
+    cuts: Cuts = {}
     iteration, radius = 0, linearisation.MAX_STEP
-    while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
+    progress = [total_violation(problem, evaluations)]  # the violation after each iteration
+    while violations and iteration < max_iterations and radius >= posture.MIN_STEP and not stalled(progress):
         iteration += 1
-        delta, step_active = solve_step(
-            problem, positions, evaluations, radius, sample_flags(problem, positions, evaluations)
-        )
+        flags = sample_flags(problem, positions, evaluations)
+        delta, step_active = solve_step(problem, positions, evaluations, radius, flags, cuts)
         moved = np.abs(delta).max(axis=1) > STILL
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
         candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved, positions)
@@ -411,9 +454,35 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
             positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
             active = step_active
             radius = min(2 * radius, linearisation.MAX_STEP)
-        else:  # the linearisation was too optimistic: a smaller trust region
+            cuts = {}
+        else:  # the linearisation was too optimistic: a smaller trust region, and the trial's rows
             radius *= 0.5
+            add_cuts(problem, cuts, candidate_evaluations, moved)
+        progress.append(total_violation(problem, evaluations))
     return positions, evaluations, violations, active, iteration
+
+
+def stalled(progress: list[float]) -> bool:
+    """Whether the last ``STALL_ITERATIONS`` iterations together cut the violation by less than
+    ``STALL_FACTOR`` (the SQP is then crawling, and the fallback decides sooner)."""
+    if len(progress) <= STALL_ITERATIONS:
+        return False
+    return progress[-1] > STALL_FACTOR * progress[-1 - STALL_ITERATIONS]
+
+
+def violates(problem: Problem, evaluation: linearisation.Evaluation | Screened) -> bool:
+    """Whether a sample's evaluation has a pair closer than its margin (beyond the tolerance)."""
+    if isinstance(evaluation, Screened):
+        return False
+    required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
+    return bool(np.any(evaluation.distances.distance < required))
+
+
+def add_cuts(problem: Problem, cuts: Cuts, evaluations: list, moved: np.ndarray) -> None:
+    """Keep the evaluations of the moved samples that violate a distance there (the latest ``MAX_CUTS``)."""
+    for t in np.flatnonzero(moved):
+        if violates(problem, evaluations[t]):
+            cuts[int(t)] = [*cuts.get(int(t), []), evaluations[t]][-MAX_CUTS:]
 
 
 def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
@@ -436,6 +505,26 @@ def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
     positions = np.array(positions)
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     return positions, evaluations, verify(problem, positions, evaluations)
+
+
+def repair(
+    problem: Problem,
+    max_iterations: int,
+    positions: np.ndarray,
+    evaluations: list,
+    violations: list[str],
+    iterations: int,
+) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
+    """The SQP again, from the fallback's positions (collision-free, within the limits, but stepping
+    faster than the step bounds somewhere): its velocity rows pull the steps back within the bounds
+    while the collision rows hold. The fallback's positions stand when the repair does not verify."""
+    try:
+        repaired, repaired_evaluations, left, active, more = sqp(problem, max_iterations, positions)
+    except InfeasibleError:  # a step QP with no solution: the step bounds cannot be met from there
+        return positions, evaluations, violations, (), iterations
+    if left:
+        return positions, evaluations, violations, (), iterations + more
+    return repaired, repaired_evaluations, left, active, iterations + more
 
 
 def project_trajectory(
@@ -534,6 +623,10 @@ def solve_problem(problem: Problem, max_iterations: int) -> TrajectoryResult:
     if violations:
         positions, evaluations, violations = sample_by_sample(problem)
         active = ()
+    if violations and not any(": collision:" in v or ": joint_limit:" in v for v in violations):
+        positions, evaluations, violations, active, iteration = repair(
+            problem, max_iterations, positions, evaluations, violations, iteration
+        )
     if violations:
         raise InfeasibleError(
             f"robot {robot.name!r}: trajectory still infeasible after {iteration} iterations: "
