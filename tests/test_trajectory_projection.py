@@ -236,3 +236,87 @@ def test_project_motion_checks_its_hold_posture() -> None:
         trajectory.project_motion(robot, motion, hold=outside)
     with pytest.raises(ks.InvalidInputError, match="no posture"):
         trajectory.project_motion(robot, motion, hold="no_such_posture")
+
+
+def test_a_cut_is_the_trial_positions_row_shifted_to_the_current_positions() -> None:
+    """A cut's row at δ = q_c − q (the step to the trial positions) is the trial's own row at δ = 0."""
+    robot = ks.load_robot("talos")
+    traj = sweep(robot, *CASES[1][1:], samples=30)
+    problem = trajectory.make_problem(robot, traj, MARGIN, 10.0, None, None)
+    positions = problem.reference.copy()
+    evaluations = [trajectory.full_evaluation(problem, q) for q in positions]
+    t = int(np.argmax([len(e.violations) for e in evaluations]))
+    assert evaluations[t].violations
+    trial = positions.copy()
+    trial[t] += np.where(robot.pair_sweep.any(axis=1), 0.02, 0.0)  # a nearby trial point
+    cut = trajectory.full_evaluation(problem, trial[t])
+    samples = range(t, t + 1)
+    plain = trajectory.collision_block(problem, positions, evaluations, samples)
+    with_cut = trajectory.collision_block(problem, positions, evaluations, samples, {t: [cut]})
+    own = trajectory.collision_block(problem, trial, [*evaluations[:t], cut, *evaluations[t + 1 :]], samples)
+    k = plain.shape[0]
+    assert with_cut.shape[0] == k + own.shape[0] > k
+    np.testing.assert_allclose(with_cut.A[:k].toarray(), plain.A.toarray())
+    np.testing.assert_allclose(with_cut.lower[:k], plain.lower)
+    step = trial[t] - positions[t]
+    np.testing.assert_allclose(
+        with_cut.A[k:] @ step - with_cut.lower[k:], own.A @ np.zeros(robot.nq) - own.lower, atol=1e-12
+    )
+
+
+def test_the_sqp_stalls_when_six_iterations_do_not_halve_the_violation() -> None:
+    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55])  # too few iterations to say
+    assert trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55, 0.51])
+    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55, 0.49])
+    assert not trajectory.stalled([5.0, 1.0, 0.9, 0.8, 0.7, 0.6, 0.4, 0.3])  # halved over the last six
+
+
+def test_repeated_samples_share_one_evaluation_equal_to_a_fresh_one() -> None:
+    name, start, changes = CASES[1]
+    robot = ks.load_robot(name)
+    traj = sweep(robot, start, changes, samples=60)
+    problem = trajectory.make_problem(robot, traj, MARGIN, 10.0, None, None)
+    positions = problem.reference
+    repeated = np.flatnonzero(np.all(positions[1:] == positions[:-1], axis=1)) + 1
+    assert len(repeated) > 20  # the rests at both ends
+    evaluations = trajectory.evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
+    assert all(evaluations[t] is evaluations[t - 1] for t in repeated)
+    middle = len(positions) // 2
+    held = np.repeat(positions[middle : middle + 1], 8, axis=0)  # in collision, held for 8 samples
+    shared = trajectory.evaluate_samples(problem, held, None, np.ones(8, dtype=bool))
+    fresh = trajectory.full_evaluation(problem, held[0])
+    assert fresh.violations and all(e is shared[0] for e in shared)
+    assert shared[0].violations == fresh.violations
+    np.testing.assert_array_equal(shared[0].distances.distance, fresh.distances.distance)
+
+
+def test_sweep_drift_of_samples_at_rest_is_zero_and_the_rest_unchanged() -> None:
+    robot = ks.load_robot("isac_arm")
+    rng = np.random.default_rng(7)
+    positions = rng.uniform(robot.lower, robot.upper, size=(12, robot.nq))
+    positions[4] = positions[3]
+    rows = np.ones(12, dtype=bool)
+    rows[8] = False
+    drift = trajectory.sweep_drift(robot, positions, rows)
+    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))[rows]
+    np.testing.assert_allclose(drift, steps @ robot.pair_sweep)
+    assert not drift[[0, 4]].any() and drift[1:4].all(axis=1).any()
+
+
+def test_stalled_projection_raises_naming_the_violations() -> None:
+    """A request that cannot be met (a posture in the body held for the whole motion, one joint free)
+    stops its SQP on the stall, long before its iteration budget, and ends in InfeasibleError naming
+    the pairs in collision."""
+    robot = ks.load_robot("isac_arm")
+    inside = robot.posture("rest")
+    for joint, value in CASES[0][2].items():
+        inside[robot.joint_index(joint)] = value
+    held = np.ones(robot.nq, dtype=bool)
+    held[robot.joint_index("right_shoulder_yaw")] = False  # not enough to leave the body
+    motion = ks.Trajectory(np.linspace(0.0, 1.0, 10), np.tile(inside, (10, 1)), robot.joint_names)
+    problem = trajectory.make_problem(robot, motion, MARGIN, 10.0, None, None, held)
+    _, _, violations, _, iterations = trajectory.sqp(problem, 100)
+    assert violations and iterations < 20
+    with pytest.raises(ks.InfeasibleError, match="collision:torso") as raised:
+        ks.project_motion(robot, motion.select(["right_shoulder_yaw"]), hold=inside, margin=MARGIN)
+    assert any(name.startswith("collision:") for name in raised.value.conflicts)

@@ -170,13 +170,18 @@ def lower_bounds(evaluation: linearisation.Evaluation | Screened) -> np.ndarray:
 
 
 def full_evaluation(
-    problem: Problem, q: np.ndarray, bounds: np.ndarray | None = None
+    problem: Problem,
+    q: np.ndarray,
+    bounds: np.ndarray | None = None,
+    reference: linearisation.Evaluation | Screened | None = None,
 ) -> linearisation.Evaluation:
     """The sample's true constraint values, exact up to the activation distance; pairs that the sweep
-    ``bounds`` already place beyond it skip the narrow phase."""
+    ``bounds``, or a ``reference`` evaluation less each pair's motion since, already place beyond it
+    skip the narrow phase."""
     request = problem.request
     configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
-    return linearisation.evaluate(request, configuration, bounds)
+    known = reference if isinstance(reference, linearisation.Evaluation) else None
+    return linearisation.evaluate(request, configuration, bounds, known)
 
 
 def evaluate_samples(
@@ -188,9 +193,12 @@ def evaluate_samples(
 ) -> list:
     """Per-sample evaluations; samples that did not move reuse the previous ones.
 
-    A sample is screened when a known set of distance bounds, less the pair sweep times the joint change,
-    keeps every pair above its margin (|Δd| ≤ |Δq| · sweep): the bounds of the sample before it, or this
-    sample's own before the step moved it. Otherwise it is evaluated fully.
+    A sample at the same positions as the one before shares its evaluation. A sample is screened when a
+    known set of distance bounds, less the pair sweep times the joint change, keeps every pair above its
+    margin (|Δd| ≤ |Δq| · sweep): the bounds of the sample before it, or this sample's own before the
+    step moved it. Otherwise it is evaluated fully, the narrow phase spared for the pairs that those
+    bounds, or its own evaluation before the step less each pair's motion since, place beyond the
+    activation distance.
     """
     robot = problem.robot
     required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
@@ -201,10 +209,14 @@ def evaluate_samples(
         own = np.abs(positions - previous_positions)[todo] @ robot.pair_sweep
     rank = np.cumsum(todo) - 1  # row of each sample in drift and own
     within = np.all((positions >= robot.lower) & (positions <= robot.upper), axis=1)
+    repeated = np.concatenate([[False], np.all(positions[1:] == positions[:-1], axis=1)])
     out: list = []
     for t, q in enumerate(positions):
         if not todo[t]:
             out.append(previous[t])  # type: ignore[index]
+            continue
+        if repeated[t]:
+            out.append(out[t - 1])  # the same positions: the same distances, limits and violations
             continue
         bounds = lower_bounds(out[t - 1]) - drift[rank[t]] if t > 0 else np.full(len(required), -np.inf)
         if own is not None:
@@ -212,7 +224,7 @@ def evaluate_samples(
         if within[t] and np.all(bounds >= required):
             out.append(Screened(bounds))
         else:
-            out.append(full_evaluation(problem, q, bounds))
+            out.append(full_evaluation(problem, q, bounds, None if previous is None else previous[t]))
     return out
 
 
