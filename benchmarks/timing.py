@@ -59,6 +59,8 @@ PROJECTION_SWEEPS = {
         "arm_left_4_joint": -2.0,
     },
 }
+#: One timed call of the peer is this many all-pairs narrow phases (a span comparable to a projection's).
+PEER_CALLS = 100
 #: project_trajectory's target per sample, as a fraction of one all-pairs narrow phase (issue 19).
 PROJECTION_TARGET = 0.1
 
@@ -183,21 +185,50 @@ def narrow_phase(robot: ks.Robot) -> Callable[[], object]:
     return functools.partial(pin.computeDistances, model, data, geometry, geometry_data, configuration)
 
 
+def median_cpu_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[tuple[float, float]]:
+    """Median (wall, CPU) time of each call over ``repeats`` rounds, the calls alternating within a round.
+    CPU time (this process) is the steadier figure on a shared machine: other processes' load barely
+    moves it, while it stretches the wall time of long and short calls differently."""
+    wall: list[list[float]] = [[] for _ in calls]
+    cpu: list[list[float]] = [[] for _ in calls]
+    for call in calls:
+        call()  # warm up (imports, caches)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for k, call in enumerate(calls):
+                start, start_cpu = time.perf_counter(), time.process_time()
+                call()
+                cpu[k].append(time.process_time() - start_cpu)
+                wall[k].append(time.perf_counter() - start)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu, strict=True)]
+
+
 def projection_benchmark(quick: bool) -> None:
     """project_trajectory on talos (32 joints) for 100 to 2000 samples, grazing and deep sweeps: the time
-    per sample against one all-pairs narrow phase measured in the same run (interleaved, medians), and
-    the growth with the length."""
+    per sample against one all-pairs narrow phase measured in the same run (interleaved, medians; the
+    narrow phase repeated so that both sides are timed over similar spans), and the growth with length."""
     robot = ks.load_robot("talos")
     repeats = 1 if quick else 5
     peer = narrow_phase(robot)
+
+    def many_peers() -> None:
+        for _ in range(PEER_CALLS):
+            peer()
+
     print(
         f"\nproject_trajectory, talos ({robot.nq} joints, {len(robot.collision_pairs)} active pairs), "
         f"left arm swept into the torso and back, median of {repeats}; the unit is one all-pairs narrow "
-        "phase at standing (pin.computeDistances), timed between the projections\n"
+        "phase at standing (pin.computeDistances), timed between the projections; CPU time of this process "
+        "(wall time in brackets)\n"
     )
     print(
-        "| case | samples | deepest (mm) | samples below margin | ms | narrow phase (ms) | per sample / narrow phase "
-        "| target | SQP iterations | changed samples |"
+        "| case | samples | deepest (mm) | samples below margin | ms | narrow phase (ms) | "
+        "per sample / narrow phase | target | SQP iterations | changed samples |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|")
     for case in PROJECTION_SWEEPS:
@@ -206,21 +237,23 @@ def projection_benchmark(quick: bool) -> None:
             traj = arm_sweep(robot, samples, case)
             depth = [robot.collision_distances(q, max_distance=0.02).min_distance for q in traj.positions]
             result = ks.project_trajectory(robot, traj, margin=0.01)
-            ours, unit = median_seconds(
-                [lambda t=traj: ks.project_trajectory(robot, t, margin=0.01), peer], repeats
+            (ours_wall, ours), (unit_wall, unit) = median_cpu_seconds(
+                [lambda t=traj: ks.project_trajectory(robot, t, margin=0.01), many_peers], repeats
             )
-            ratio = ours / samples / unit
+            unit, unit_wall = unit / PEER_CALLS, unit_wall / PEER_CALLS
+            ratio, ratio_wall = ours / samples / unit, ours_wall / samples / unit_wall
             per_sample[samples] = ours / samples
             status = "ok" if ratio <= PROJECTION_TARGET else "MISSED"
             print(
                 f"| {case} | {samples} | {-1e3 * min(depth):.1f} | {sum(d < 0.01 for d in depth)} | "
-                f"{ours * 1e3:.0f} | {unit * 1e3:.2f} | {ratio:.3f} | <= {PROJECTION_TARGET:g} ({status}) | "
+                f"{ours * 1e3:.0f} ({ours_wall * 1e3:.0f}) | {unit * 1e3:.2f} ({unit_wall * 1e3:.2f}) | "
+                f"{ratio:.3f} ({ratio_wall:.3f}) | <= {PROJECTION_TARGET:g} ({status}) | "
                 f"{result.iterations} | {result.changed_samples} |",
                 flush=True,
             )
         lengths = sorted(per_sample)
         print(
-            f"\n{case}: time per sample at {lengths[-1]} samples / at {lengths[0]}: "
+            f"\n{case}: CPU time per sample at {lengths[-1]} samples / at {lengths[0]}: "
             f"{per_sample[lengths[-1]] / per_sample[lengths[0]]:.2f} (1 = linear in samples)\n"
         )
 

@@ -264,11 +264,12 @@ def test_a_cut_is_the_trial_positions_row_shifted_to_the_current_positions() -> 
     )
 
 
-def test_the_sqp_stalls_when_six_iterations_do_not_halve_the_violation() -> None:
-    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55])  # too few iterations to say
-    assert trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55, 0.51])
-    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.6, 0.55, 0.49])
-    assert not trajectory.stalled([5.0, 1.0, 0.9, 0.8, 0.7, 0.6, 0.4, 0.3])  # halved over the last six
+def test_the_sqp_stalls_when_four_iterations_do_not_halve_the_violation() -> None:
+    assert trajectory.STALL_ITERATIONS == 4 and trajectory.STALL_FACTOR == 0.5
+    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7])  # too few iterations to say
+    assert trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.51])
+    assert not trajectory.stalled([1.0, 0.9, 0.8, 0.7, 0.49])
+    assert not trajectory.stalled([5.0, 1.0, 0.9, 0.8, 0.6, 0.4])  # halved over the last four
 
 
 def test_repeated_samples_share_one_evaluation_equal_to_a_fresh_one() -> None:

@@ -150,7 +150,7 @@ def make_problem(
 Cuts = dict[int, list[linearisation.Evaluation]]
 #: The SQP stops when ``STALL_ITERATIONS`` iterations have not cut the total violation below
 #: ``STALL_FACTOR`` of what it was.
-STALL_ITERATIONS = 6
+STALL_ITERATIONS = 4
 STALL_FACTOR = 0.5
 #: The most cuts kept per sample (the latest).
 MAX_CUTS = 4
@@ -432,11 +432,8 @@ def total_violation(problem: Problem, evaluations: list) -> float:
     )
 
 
-def sqp(
-    problem: Problem, max_iterations: int, start: np.ndarray | None = None
-) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
-    """Trust-region SQP over all samples from ``start`` (default the clipped input); accepts steps that
-    lower the violation.
+def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
+    """Trust-region SQP over all samples from the (clipped) input; accepts steps that lower the violation.
 
     A rejected step leaves cuts for the samples it left in violation: the collision rows at its trial
     positions join the following QPs of the sample until a step is accepted, so that a pair the step
@@ -446,7 +443,7 @@ def sqp(
     bundle of them is the closer model.
     """
     robot = problem.robot
-    positions = (problem.reference if start is None else start).copy()
+    positions = problem.reference.copy()
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     violations = verify(problem, positions, evaluations)
     active: tuple[str, ...] = ()
@@ -517,26 +514,6 @@ def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
     positions = np.array(positions)
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     return positions, evaluations, verify(problem, positions, evaluations)
-
-
-def repair(
-    problem: Problem,
-    max_iterations: int,
-    positions: np.ndarray,
-    evaluations: list,
-    violations: list[str],
-    iterations: int,
-) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
-    """The SQP again, from the fallback's positions (collision-free, within the limits, but stepping
-    faster than the step bounds somewhere): its velocity rows pull the steps back within the bounds
-    while the collision rows hold. The fallback's positions stand when the repair does not verify."""
-    try:
-        repaired, repaired_evaluations, left, active, more = sqp(problem, max_iterations, positions)
-    except InfeasibleError:  # a step QP with no solution: the step bounds cannot be met from there
-        return positions, evaluations, violations, (), iterations
-    if left:
-        return positions, evaluations, violations, (), iterations + more
-    return repaired, repaired_evaluations, left, active, iterations + more
 
 
 def project_trajectory(
@@ -635,10 +612,6 @@ def solve_problem(problem: Problem, max_iterations: int) -> TrajectoryResult:
     if violations:
         positions, evaluations, violations = sample_by_sample(problem)
         active = ()
-    if violations and not any(": collision:" in v or ": joint_limit:" in v for v in violations):
-        positions, evaluations, violations, active, iteration = repair(
-            problem, max_iterations, positions, evaluations, violations, iteration
-        )
     if violations:
         raise InfeasibleError(
             f"robot {robot.name!r}: trajectory still infeasible after {iteration} iterations: "
