@@ -102,21 +102,7 @@ def raw_excess(robot: ks.Robot, trajectory: object) -> float:
 
 def median_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[float]:
     """Median wall time of each call over ``repeats`` rounds, the calls alternating within a round."""
-    samples: list[list[float]] = [[] for _ in calls]
-    for call in calls:
-        call()  # warm up (imports, caches)
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for k, call in enumerate(calls):
-                start = time.perf_counter()
-                call()
-                samples[k].append(time.perf_counter() - start)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    return [statistics.median(s) for s in samples]
+    return [wall for wall, _ in median_cpu_seconds(calls, repeats)]
 
 
 def main(argv: Sequence[str] | None = None) -> None:
