@@ -13,7 +13,8 @@ Requests cycle over four kinds and four robots (talos, g1, panda, isac_arm):
 Each result is verified by the independent checks of ``tests/test_verified_results.py`` (Pinocchio and
 coal directly: limits, every pair's distance, held feet, centre of mass, finite-difference velocities and
 accelerations, the result's figures). The script counts, per kind, the results marked solved, the
-violations among them (target 0), ``InfeasibleError``s, other errors, and the time per request. Request
+violations among them (target 0), ``InfeasibleError``s, other errors, and the median wall and CPU time
+per request (CPU time of this process: the steadier figure on a shared machine). Request
 ``i`` is drawn from ``numpy.random.default_rng([seed, i])``, so any one can be replayed with ``--only i``.
 
     python benchmarks/soak.py [--quick] [--requests N] [--seed S] [--only I] [--progress K]
@@ -72,6 +73,7 @@ class Tally:
     infeasible: int = 0
     errors: Counter = field(default_factory=Counter)
     seconds: list[float] = field(default_factory=list)
+    cpu_seconds: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -90,7 +92,7 @@ class Soak:
         run: Callable[[ks.Robot, np.random.Generator], tuple[str, list[str]]] = getattr(self, kind)
         tally = self.tallies[f"{kind}:{robot.name}"]
         tally.requests += 1
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", KinesynthWarning)
@@ -103,6 +105,7 @@ class Soak:
             status, problems = "error", []
             self.note(index, kind, robot, f"{type(error).__name__}: {error}")
         tally.seconds.append(time.perf_counter() - start)
+        tally.cpu_seconds.append(time.process_time() - start_cpu)
         if status == "solved":
             tally.solved += 1
         elif status not in ("infeasible_error", "error"):
@@ -155,7 +158,7 @@ class Soak:
 def report(soak: Soak, elapsed: float, total: int) -> None:
     header = (
         f"{'kind:robot':24s} {'requests':>8s} {'solved':>7s} {'violations':>10s} {'infeasible':>10s} "
-        f"{'other status':>12s} {'errors':>7s} {'median ms':>10s}"
+        f"{'other status':>12s} {'errors':>7s} {'median ms':>10s} {'CPU ms':>8s}"
     )
     print(header)
     print("-" * len(header))
@@ -164,7 +167,7 @@ def report(soak: Soak, elapsed: float, total: int) -> None:
         print(
             f"{key:24s} {t.requests:8d} {t.solved:7d} {t.violations:10d} {t.infeasible:10d} "
             f"{sum(t.other_status.values()):12d} {sum(t.errors.values()):7d} "
-            f"{1e3 * float(np.median(t.seconds)):10.1f}"
+            f"{1e3 * float(np.median(t.seconds)):10.1f} {1e3 * float(np.median(t.cpu_seconds)):8.1f}"
         )
     tallies = list(soak.tallies.values())
     solved = sum(t.solved for t in tallies)
