@@ -16,6 +16,11 @@ The table gives the median time over repeats (the two sides alternate), the rati
 target (at most 1.2), and the motion durations; ``raw excess`` is the largest velocity or acceleration
 ratio of raw TOPP-RA's output at our check points (1 = at the limit), the excess ours removes.
 
+The projection section times ``project_trajectory`` on talos (32 joints) over 100 to 2000 samples of
+the left arm swept into the torso and back, grazing (about 8 mm deep) and deep (the hand about 3 cm
+deep), against one all-pairs narrow phase (``pin.computeDistances`` at standing) timed between the
+projections: CPU and wall ratios per sample (target 0.1, issue 19) and the growth with the length.
+
     python benchmarks/timing.py [--quick]
 """
 
