@@ -29,3 +29,26 @@ def median_seconds(calls: Sequence[Callable[[], object]], repeats: int, block: i
         if enabled:
             gc.enable()
     return [statistics.median(s) for s in samples]
+
+
+def median_cpu_seconds(calls: Sequence[Callable[[], object]], repeats: int) -> list[tuple[float, float]]:
+    """Median (wall, CPU) time of each call over ``repeats`` rounds, the calls alternating within a round.
+    CPU time (this process) is the steadier figure on a shared machine: other processes' load barely
+    moves it, while it stretches the wall time of long and short calls differently."""
+    wall: list[list[float]] = [[] for _ in calls]
+    cpu: list[list[float]] = [[] for _ in calls]
+    for call in calls:
+        call()  # warm up (imports, caches)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for k, call in enumerate(calls):
+                start, start_cpu = time.perf_counter(), time.process_time()
+                call()
+                cpu[k].append(time.process_time() - start_cpu)
+                wall[k].append(time.perf_counter() - start)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu, strict=True)]

@@ -146,6 +146,16 @@ def make_problem(
     )
 
 
+#: Per sample, evaluations at trial positions of rejected steps (their collision rows join the next QPs).
+Cuts = dict[int, list[linearisation.Evaluation]]
+#: The SQP stops when ``STALL_ITERATIONS`` iterations have not cut the total violation below
+#: ``STALL_FACTOR`` of what it was.
+STALL_ITERATIONS = 4
+STALL_FACTOR = 0.5
+#: The most cuts kept per sample (the latest).
+MAX_CUTS = 4
+
+
 @dataclass(frozen=True)
 class Screened:
     """A sample cleared without the narrow phase: within the limits, and every pair's distance at least
@@ -160,13 +170,18 @@ def lower_bounds(evaluation: linearisation.Evaluation | Screened) -> np.ndarray:
 
 
 def full_evaluation(
-    problem: Problem, q: np.ndarray, bounds: np.ndarray | None = None
+    problem: Problem,
+    q: np.ndarray,
+    bounds: np.ndarray | None = None,
+    reference: linearisation.Evaluation | Screened | None = None,
 ) -> linearisation.Evaluation:
     """The sample's true constraint values, exact up to the activation distance; pairs that the sweep
-    ``bounds`` already place beyond it skip the narrow phase."""
+    ``bounds``, or a ``reference`` evaluation less each pair's motion since, already place beyond it
+    skip the narrow phase."""
     request = problem.request
     configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
-    return linearisation.evaluate(request, configuration, bounds)
+    known = reference if isinstance(reference, linearisation.Evaluation) else None
+    return linearisation.evaluate(request, configuration, bounds, known)
 
 
 def evaluate_samples(
@@ -178,9 +193,12 @@ def evaluate_samples(
 ) -> list:
     """Per-sample evaluations; samples that did not move reuse the previous ones.
 
-    A sample is screened when a known set of distance bounds, less the pair sweep times the joint change,
-    keeps every pair above its margin (|Δd| ≤ |Δq| · sweep): the bounds of the sample before it, or this
-    sample's own before the step moved it. Otherwise it is evaluated fully.
+    A sample at the same positions as the one before shares its evaluation. A sample is screened when a
+    known set of distance bounds, less the pair sweep times the joint change, keeps every pair above its
+    margin (|Δd| ≤ |Δq| · sweep): the bounds of the sample before it, or this sample's own before the
+    step moved it. Otherwise it is evaluated fully, the narrow phase spared for the pairs that those
+    bounds, or its own evaluation before the step less each pair's motion since, place beyond the
+    activation distance.
     """
     robot = problem.robot
     required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
@@ -191,10 +209,14 @@ def evaluate_samples(
         own = np.abs(positions - previous_positions)[todo] @ robot.pair_sweep
     rank = np.cumsum(todo) - 1  # row of each sample in drift and own
     within = np.all((positions >= robot.lower) & (positions <= robot.upper), axis=1)
+    repeated = np.concatenate([[False], np.all(positions[1:] == positions[:-1], axis=1)])
     out: list = []
     for t, q in enumerate(positions):
         if not todo[t]:
             out.append(previous[t])  # type: ignore[index]
+            continue
+        if repeated[t]:
+            out.append(out[t - 1])  # the same positions: the same distances, limits and violations
             continue
         bounds = lower_bounds(out[t - 1]) - drift[rank[t]] if t > 0 else np.full(len(required), -np.inf)
         if own is not None:
@@ -202,15 +224,18 @@ def evaluate_samples(
         if within[t] and np.all(bounds >= required):
             out.append(Screened(bounds))
         else:
-            out.append(full_evaluation(problem, q, bounds))
+            out.append(full_evaluation(problem, q, bounds, None if previous is None else previous[t]))
     return out
 
 
 def sweep_drift(robot: Robot, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """For the selected samples t, |q_t − q_(t−1)| · pair_sweep: how far each pair's distance can have
     changed since the sample before (zero for the first sample)."""
-    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))
-    return steps[rows] @ robot.pair_sweep
+    steps = np.abs(np.diff(positions, axis=0, prepend=positions[:1]))[rows]
+    drift = np.zeros((len(steps), robot.pair_sweep.shape[1]))
+    moving = np.flatnonzero(steps.any(axis=1))  # samples at rest (often most of them) drift by zero
+    drift[moving] = steps[moving] @ robot.pair_sweep
+    return drift
 
 
 def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples: range) -> None:
@@ -222,21 +247,27 @@ def detailed(problem: Problem, positions: np.ndarray, evaluations: list, samples
             evaluations[t] = full_evaluation(problem, positions[t], evaluation.bounds)
 
 
-def collision_block(problem: Problem, evaluations: list, samples: range) -> RowBlock:
-    """Stacked linearised collision rows of the ``samples`` (block diagonal over time, soft)."""
+def collision_block(
+    problem: Problem, positions: np.ndarray, evaluations: list, samples: range, cuts: Cuts | None = None
+) -> RowBlock:
+    """Stacked linearised collision rows of the ``samples`` (block diagonal over time, soft): each
+    sample's rows at its current positions, and those of its ``cuts`` (rows linearised at rejected trial
+    positions q_c, shifted to the current q: d_c + g_c·(q + δ − q_c) ≥ margin)."""
     n = problem.shape[1]
     width = len(samples) * n
     columns = linearisation.variable_columns(problem.request)
     blocks, offsets, lowers, names = [], [], [], []
     for i, t in enumerate(samples):
         # ``detailed`` ran first: a sample still screened has every pair beyond the activation distance.
-        if isinstance(evaluations[t], Screened):
-            continue
-        block = linearisation.collision_rows(problem.request, evaluations[t], columns, linearisation.MAX_STEP)
-        if block.shape[0]:
+        here = [] if isinstance(evaluations[t], Screened) else [evaluations[t]]
+        for evaluation in here + list(() if cuts is None else cuts.get(t, ())):
+            block = linearisation.collision_rows(problem.request, evaluation, columns, linearisation.MAX_STEP)
+            if not block.shape[0]:
+                continue
+            shift = positions[t] - linearisation.actuated(problem.request, evaluation.configuration)
             blocks.append(block.A)
             offsets.append(i * n)
-            lowers.append(block.lower)
+            lowers.append(block.lower - block.A @ shift)
             names += [f"sample {t}: {name}" for name in block.names]
     if not blocks:
         return RowBlock(sp.csr_matrix((0, width)), np.zeros(0), np.zeros(0), (), soft=True)
@@ -286,7 +317,12 @@ def segment_joints(problem: Problem, positions: np.ndarray, C: sp.csr_matrix, ex
 
 
 def build_qp(
-    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, free: range
+    problem: Problem,
+    positions: np.ndarray,
+    evaluations: list,
+    radius: float,
+    free: range,
+    cuts: Cuts | None = None,
 ) -> SegmentQP:
     """The sparse QP for the ``free`` samples around ``positions``, stacked from the row families.
 
@@ -298,7 +334,7 @@ def build_qp(
     extended = range(max(free.start - 1, 0), min(free.stop + 1, T))
     E, F = len(extended), len(free)
     detailed(problem, positions, evaluations, free)
-    collisions = collision_block(problem, evaluations, free)
+    collisions = collision_block(problem, positions, evaluations, free, cuts)
     joints = segment_joints(problem, positions, collisions.A, extended)
     n = len(joints)
     C = collisions.A[:, (np.arange(F)[:, None] * n_all + joints).ravel()]
@@ -339,7 +375,12 @@ def segment_cache(robot: Robot) -> WorkspaceCache:
 
 
 def solve_step(
-    problem: Problem, positions: np.ndarray, evaluations: list, radius: float, flags: np.ndarray
+    problem: Problem,
+    positions: np.ndarray,
+    evaluations: list,
+    radius: float,
+    flags: np.ndarray,
+    cuts: Cuts | None = None,
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """One SQP step: the correction δ (T, n), solved segment by segment around the flagged samples
     (each in its elastic form, collision rows relaxed), and the names of the rows it leaves active."""
@@ -347,11 +388,13 @@ def solve_step(
     active: list[str] = []
     cache = segment_cache(problem.robot)
     for free in segments(flags, WINDOW):
-        segment = build_qp(problem, positions, evaluations, radius, free)
+        segment = build_qp(problem, positions, evaluations, radius, free, cuts)
         if not len(segment.joints):
             continue
         relaxed = segment.problem.elastic(linearisation.ELASTIC_PENALTY, linearisation.ELASTIC_CURVATURE)
         result = solve(relaxed, problem.backend, cache)
+        if result.status == Status.FAILED and problem.backend == "osqp":
+            result = solve(relaxed, "cvxpy")  # ADMM ran out of iterations; the interior point never stalls
         if result.status != Status.SOLVED:
             raise InfeasibleError(
                 f"the trajectory QP of samples {free.start}-{free.stop - 1} could not be solved "
@@ -390,18 +433,27 @@ def total_violation(problem: Problem, evaluations: list) -> float:
 
 
 def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[str], tuple[str, ...], int]:
-    """Trust-region SQP over all samples from the (clipped) input; accepts steps that lower the violation."""
+    """Trust-region SQP over all samples from the (clipped) input; accepts steps that lower the violation.
+
+    A rejected step leaves cuts for the samples it left in violation: the collision rows at its trial
+    positions join the following QPs of the sample until a step is accepted, so that a pair the step
+    brought into contact, or a distance that grew less than its linearisation promised (faces sliding on
+    faces, a kink where the closest features change), constrains the next, shorter step too. A distance
+    between convex bodies is concave across such kinks, where each linearisation over-estimates it: the
+    bundle of them is the closer model.
+    """
     robot = problem.robot
     positions = problem.reference.copy()
     evaluations = evaluate_samples(problem, positions, None, np.ones(len(positions), dtype=bool))
     violations = verify(problem, positions, evaluations)
     active: tuple[str, ...] = ()
+    cuts: Cuts = {}
     iteration, radius = 0, linearisation.MAX_STEP
-    while violations and iteration < max_iterations and radius >= posture.MIN_STEP:
+    progress = [total_violation(problem, evaluations)]  # the violation after each iteration
+    while violations and iteration < max_iterations and radius >= posture.MIN_STEP and not stalled(progress):
         iteration += 1
-        delta, step_active = solve_step(
-            problem, positions, evaluations, radius, sample_flags(problem, positions, evaluations)
-        )
+        flags = sample_flags(problem, positions, evaluations)
+        delta, step_active = solve_step(problem, positions, evaluations, radius, flags, cuts)
         moved = np.abs(delta).max(axis=1) > STILL
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
         candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved, positions)
@@ -411,9 +463,35 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
             positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
             active = step_active
             radius = min(2 * radius, linearisation.MAX_STEP)
-        else:  # the linearisation was too optimistic: a smaller trust region
+            cuts = {}
+        else:  # the linearisation was too optimistic: a smaller trust region, and the trial's rows
             radius *= 0.5
+            add_cuts(problem, cuts, candidate_evaluations, moved)
+        progress.append(total_violation(problem, evaluations))
     return positions, evaluations, violations, active, iteration
+
+
+def stalled(progress: list[float]) -> bool:
+    """Whether the last ``STALL_ITERATIONS`` iterations together cut the violation by less than
+    ``STALL_FACTOR`` (the SQP is then crawling, and the fallback decides sooner)."""
+    if len(progress) <= STALL_ITERATIONS:
+        return False
+    return progress[-1] > STALL_FACTOR * progress[-1 - STALL_ITERATIONS]
+
+
+def violates(problem: Problem, evaluation: linearisation.Evaluation | Screened) -> bool:
+    """Whether a sample's evaluation has a pair closer than its margin (beyond the tolerance)."""
+    if isinstance(evaluation, Screened):
+        return False
+    required = problem.request.pair_margins - linearisation.DISTANCE_TOLERANCE
+    return bool(np.any(evaluation.distances.distance < required))
+
+
+def add_cuts(problem: Problem, cuts: Cuts, evaluations: list, moved: np.ndarray) -> None:
+    """Keep the evaluations of the moved samples that violate a distance there (the latest ``MAX_CUTS``)."""
+    for t in np.flatnonzero(moved):
+        if violates(problem, evaluations[t]):
+            cuts[int(t)] = [*cuts.get(int(t), []), evaluations[t]][-MAX_CUTS:]
 
 
 def sample_by_sample(problem: Problem) -> tuple[np.ndarray, list, list[str]]:
