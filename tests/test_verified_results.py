@@ -38,6 +38,8 @@ FRAME_POSITION_TOLERANCE = 1e-4
 FRAME_ROTATION_TOLERANCE = 1e-3
 LIMIT_TOLERANCE = 1e-9
 TIMING_RTOL = 1e-3
+#: The documented tolerance of project_trajectory's step bounds (relative; its docstring states it).
+STEP_BOUND_RTOL = 1e-6
 #: A reported exact distance agrees with coal's own to this (m): both are GJK to its tolerance.
 FIGURE_TOLERANCE = 1e-6
 #: Finite-difference velocities and accelerations of the samples may exceed the limits by this much
@@ -262,7 +264,8 @@ def velocity_problems(
         elif abs(reported[name] - worst[j]) > 1e-6 * max(1.0, worst[j]):
             problems.append(f"velocity: joint {name} reported at {reported[name]!r}, true {worst[j]!r}")
         faster = np.abs(np.diff(after[:, j])) > np.maximum(
-            robot.velocity_limit[j] * dt[:, 0] * (1 + TIMING_RTOL), np.abs(np.diff(before[:, j])) + 1e-9
+            robot.velocity_limit[j] * dt[:, 0] * (1 + TIMING_RTOL),
+            np.abs(np.diff(before[:, j])) * (1 + STEP_BOUND_RTOL) + 1e-9,
         )
         if faster.any():
             problems.append(

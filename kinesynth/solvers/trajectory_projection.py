@@ -39,6 +39,9 @@ from kinesynth.validation import (
 WINDOW = 20
 #: A sample whose correction is below this (rad) keeps its previous positions exactly (and distances).
 STILL = 1e-9
+#: The step bounds hold to this relative tolerance (the QP solver's): a returned step is at most
+#: (1 + STEP_BOUND_RTOL) × max(v_max Δt, the input's own step) + 1e-12 rad.
+STEP_BOUND_RTOL = 1e-6
 #: Segment QP workspaces per robot, by problem pattern (a segment's pattern recurs over SQP iterations).
 _WORKSPACES: weakref.WeakKeyDictionary[Robot, WorkspaceCache] = weakref.WeakKeyDictionary()
 
@@ -410,7 +413,7 @@ def solve_step(
 def sample_flags(problem: Problem, positions: np.ndarray, evaluations: list) -> np.ndarray:
     """Samples that violate something (limits, distances, or a velocity bound to a neighbour)."""
     flags = np.array([bool(e.violations) for e in evaluations])
-    over = np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + 1e-6) + 1e-12
+    over = np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12
     fast = over.any(axis=1)
     flags[:-1] |= fast
     flags[1:] |= fast
@@ -421,7 +424,7 @@ def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[s
     """Every violated limit, velocity bound and distance, by sample."""
     robot = problem.robot
     found = [f"sample {t}: {v}" for t, e in enumerate(evaluations) for v in e.violations]
-    over = np.argwhere(np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + 1e-6) + 1e-12)
+    over = np.argwhere(np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12)
     found += [f"sample {t}: velocity:{robot.joint_names[j]}" for t, j in over]
     return found
 
@@ -535,7 +538,8 @@ def project_trajectory(
     distances (every active pair at least ``margin``, capped at the pair's clearance in the robot's
     named postures), and between consecutive samples a step bound per joint of
     max(v_max Δt, the input's own step after clipping to the limits): the output is never faster than
-    the velocity limit *or* than the input, whichever is larger. Where the input itself exceeds a
+    the velocity limit *or* than the input, whichever is larger, to a relative ``STEP_BOUND_RTOL``
+    (1e-6, the QP's tolerance). Where the input itself exceeds a
     velocity limit, the output may too; ``velocity_exceedance`` then names those joints and their
     largest speed-to-limit ratio (time the output with ``time_parameterize`` to meet the limits).
     Accelerations are not bounded. ``InfeasibleError`` (naming the samples and constraints still
