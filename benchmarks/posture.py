@@ -78,8 +78,11 @@ BALANCE_TOLERANCE = 1e-4
 EDIT_JOINTS = 3
 EDIT_SIGMA = 0.15
 WILD_SPREAD = 0.35
-#: The issue's targets: median ms per projection by request kind (talos), speed-up over PlaCo, feasibility.
-TARGET_MS = {"no frames": 0.5, "feet + balance": 1.5}
+#: The targets kept from the posture-projection issue, for the default backend (DAQP) on talos: speed-up
+#: over PlaCo and feasibility. Its absolute medians (0.5 ms, 1.5 ms) were replaced by the ratios to one
+#: all-pairs narrow phase below (the interactive-speed issue).
+TARGET_SETS = ("no frames", "feet + balance")
+TARGET_METHOD = "ours (daqp)"
 TARGET_ROBOT = "talos"
 TARGET_SPEEDUP = 3.0
 #: The interactive-speed targets (talos and g1): median latency / one all-pairs narrow phase.
@@ -432,7 +435,8 @@ def targets(rows: Sequence[Row]) -> list[str]:
     lines: list[str] = []
     if not any(r.robot == TARGET_ROBOT for r in rows):
         return unit_targets(rows)
-    for (request_set, limit), method in itertools.product(TARGET_MS.items(), ("ours (osqp)", "ours (daqp)")):
+    method = TARGET_METHOD
+    for request_set in TARGET_SETS:
         ours = next(
             r for r in rows if (r.robot, r.request_set, r.method) == (TARGET_ROBOT, request_set, method)
         )
@@ -440,8 +444,6 @@ def targets(rows: Sequence[Row]) -> list[str]:
         speedup = float(np.median(ours.peer_ms)) / median
         verified = 100.0 * sum(o.verified for o in ours.outcomes) / len(ours.outcomes)
         lines += [
-            f"- {method}, {TARGET_ROBOT}, {request_set}: median ≤ {limit:g} ms per projection: {median:.2f} ms — "
-            f"{'met' if median <= limit else 'MISSED'}",
             f"- {method}, {TARGET_ROBOT}, {request_set}: ≥ {TARGET_SPEEDUP:g}× faster than PlaCo: {speedup:.2f}× — "
             f"{'met' if speedup >= TARGET_SPEEDUP else 'MISSED'}",
             f"- {method}, {TARGET_ROBOT}, {request_set}: 100 % verified-feasible: {verified:.1f} % — "
