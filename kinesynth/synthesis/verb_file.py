@@ -63,6 +63,8 @@ HEADER_FIELDS = (
 #: 30 joints stays under it; larger declarations are refused before anything is allocated
 MAX_UNCOMPRESSED_BYTES = 4 * 1024**3
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+#: The zip compression methods zipfile reads.
+ZIP_METHODS = frozenset({zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED, zipfile.ZIP_BZIP2, zipfile.ZIP_LZMA})
 
 
 class VerbFileError(KinesynthError):
@@ -111,11 +113,11 @@ def _read_archive(file: Path) -> dict[str, np.ndarray]:
         raise VerbFileError(
             f"{file}: not a verb file: a verb file is an NPZ (zip) archive, this file starts with {magic!r}"
         )
-    # what zipfile raises on a damaged archive; NotImplementedError is its answer to a compression
-    # method it does not support, RuntimeError to an encrypted member
-    damaged = (zipfile.BadZipFile, zlib.error, EOFError, OSError, KeyError, NotImplementedError, RuntimeError)
+    # what zipfile raises on a damaged archive (RuntimeError: an encrypted member)
+    damaged = (zipfile.BadZipFile, zlib.error, EOFError, OSError, KeyError, RuntimeError)
     try:
         with zipfile.ZipFile(file) as archive:
+            check_compression(file, archive)
             declared = sum(info.file_size for info in archive.infolist())
             if declared > MAX_UNCOMPRESSED_BYTES:
                 raise VerbFileError(
@@ -133,6 +135,16 @@ def _read_archive(file: Path) -> dict[str, np.ndarray]:
         raise VerbFileError(
             f"{file}: not a verb file: a member is not a plain numeric array ({err})"
         ) from None
+
+
+def check_compression(file: Path, archive: zipfile.ZipFile) -> None:
+    """Every member is stored or compressed with a method zipfile reads (checked before reading)."""
+    for info in archive.infolist():
+        if info.compress_type not in ZIP_METHODS:
+            raise VerbFileError(
+                f"{file}: not a verb file: member {info.filename!r} uses zip compression method "
+                f"{info.compress_type}; readable methods are {sorted(ZIP_METHODS)} (stored, deflated, bzip2, lzma)"
+            )
 
 
 # ----------------------------------------------------------------------------------------------------
