@@ -25,6 +25,7 @@ from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
 from kinesynth.solvers.timing import api as timing_api
+from kinesynth.solvers.timing import constraints as timing_constraints
 from kinesynth.solvers.timing import refinement as timing_refinement
 from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
 
@@ -279,12 +280,13 @@ def test_empty_controllable_set_names_position_and_limits(ur5: ks.Robot) -> None
 
 
 def failing_toppra(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make TOPP-RA report a numerical failure of its forward pass."""
+    """Make TOPP-RA report a numerical failure of its forward pass (ours, and toppra's for the diagnosis)."""
 
     def fail(self, sd_start, sd_end, return_data=False):
         self._problem_data.return_code = toppra.algorithm.ParameterizationReturnCode.ErrForwardPassFail
         return (None, None, None, None) if return_data else (None, None, None)
 
+    monkeypatch.setattr(timing_constraints, "forward_pass", lambda wrapper, sets: None)
     monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", fail)
 
 

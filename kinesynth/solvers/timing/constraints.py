@@ -14,8 +14,10 @@ from numpy.typing import NDArray
 from threadpoolctl import ThreadpoolController
 
 from kinesynth.errors import InvalidInputError
+from kinesynth.solvers.timing.collocation import CollocationRows, collocation_rows
 from kinesynth.solvers.timing.diagnosis import diagnose
 from kinesynth.solvers.timing.laws import SPEED_CAP, ConstAccelLaw, DemoLaw
+from kinesynth.solvers.timing.passes import controllable_sets, forward_pass
 from kinesynth.solvers.timing.problem import Dynamics, TimingProblem
 
 FloatArray = NDArray[np.float64]
@@ -79,88 +81,52 @@ def _one_sided(
     return tuple(out)
 
 
-#: Where inside each grid interval TOPP-RA's stage also constrains the joint accelerations and the joint
-#: velocities (fractions of Δs_i).
-ACCELERATION_POINTS = (0.5,)
-VELOCITY_POINTS = (0.25, 0.5, 0.75)
-#: An interval across which p' varies by less than this (relative) gets no inner points.
-COLLOCATION_MIN = 1e-3
+class _PathAcceleration(tc.LinearConstraint):
+    """Joint accelerations q̈ = p'(s) u + p''(s) x within the limits at both ends of each grid interval
+    (toppra's interpolation discretisation, x_{i+1} = x_i + 2Δ_i u), each end with that interval's p''
+    (its left limit at a waypoint: toppra takes one p'' per grid point, the right limit, and raw TOPP-RA
+    exceeds the acceleration limits at waypoints)."""
 
-
-def collocation_points(grid: FloatArray, fractions: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The points of every stage at ``fractions`` of its grid interval: s (N+1, P) and the offsets
-    d = s − s_i (x(s) = x_i + 2 d u there); the last stage repeats its grid point."""
-    delta = np.append(np.diff(grid), 0.0)
-    offset = delta[:, None] * fractions[None, :]
-    return grid[:, None] + offset, offset
-
-
-class _PathKinematics(tc.LinearConstraint):
-    """Joint accelerations q̈ = p'(s) u + p''(s) x(s) and velocities p'(s)² x(s) <= v² at the collocation
-    points of each grid interval (x(s) = x_i + 2 (s − s_i) u, exact between grid points): one stage
-    constrains its interval's start, inner points and end (with that interval's p'', its left limit at a
-    waypoint; toppra takes one p'' per grid point, the right limit, and raw TOPP-RA exceeds the
-    acceleration limits at waypoints), so the motion between grid points is within the limits up to
-    the variation between collocation points. Velocities at the grid points are toppra's
-    ``JointVelocityConstraint``."""
-
-    def __init__(self, velocity: FloatArray, acceleration: FloatArray) -> None:
+    def __init__(self, acceleration: FloatArray) -> None:
         super().__init__()
         self.dof = acceleration.size
         self.identical = True
         self.discretization_type = tc.DiscretizationType.Interpolation
-        self._velocity = velocity
         self._acceleration = acceleration
 
     def compute_constraint_params(
         self, path: Any, gridpoints: np.ndarray, *args: Any, **kwargs: Any
     ) -> tuple:
         grid = np.asarray(gridpoints, dtype=np.float64)
-        rows, n = grid.size, self.dof
-        # accelerations at the interval's start, its inner points and its end (p'' of this interval)
-        s, d = collocation_points(grid, np.array([0.0, *ACCELERATION_POINTS, 1.0]))
-        _, p1, p2 = path.evaluate(s[:, :-1].ravel())
-        _, p1_end, p2_end = path.evaluate(s[:, -1], left=True)
-        points = s.shape[1]
-        p1 = np.concatenate([p1.reshape(rows, points - 1, n), p1_end[:, None]], axis=1)
-        p2 = np.concatenate([p2.reshape(rows, points - 1, n), p2_end[:, None]], axis=1)
-        acc_a = (p1 + 2.0 * d[:, :, None] * p2).reshape(rows, -1)
-        acc_b = p2.reshape(rows, -1)
-        # velocities at the inner points (at the grid points: toppra's JointVelocityConstraint)
-        s, d = collocation_points(grid, np.array(VELOCITY_POINTS))
-        square = (path.evaluate(s.ravel())[1] / self._velocity).reshape(rows, -1) ** 2
-        vel_d = np.repeat(d, n, axis=1)
-        a = np.hstack([acc_a, 2.0 * vel_d * square])
-        b = np.hstack([acc_b, square])
-        # Inner points only where they matter and are safe: not where a waypoint lies strictly inside the
-        # interval (a long densely sampled path: p'' jumps there and a stop may lie there, which an inner
-        # point would force on the whole interval, x being linear in s), and not on an interval so short
-        # that p' varies across it by less than COLLOCATION_MIN (the rows would duplicate its ends and
-        # spoil the 2-D LPs' conditioning; the excess between its ends is of that order squared). Such
-        # intervals are constrained at their ends only and refined where that is not enough.
-        variation = np.diff(grid, append=grid[-1]) * np.max(np.abs(p2[:, 0]), axis=1)
-        short = variation < COLLOCATION_MIN * np.max(np.abs(p1[:, 0]), axis=1)
-        inside = _holds_waypoint(grid, path.knots) | short
-        a[inside, n : n * (points - 1)] = b[inside, n : n * (points - 1)] = 0.0
-        a[inside, acc_a.shape[1] :] = b[inside, acc_a.shape[1] :] = 0.0
-        m_acc, m_vel = acc_a.shape[1], square.shape[1]
-        F = np.zeros((2 * m_acc + m_vel, m_acc + m_vel))
-        F[:m_acc, :m_acc] = np.eye(m_acc)
-        F[m_acc : 2 * m_acc, :m_acc] = -np.eye(m_acc)
-        F[2 * m_acc :, m_acc:] = np.eye(m_vel)
-        limit = np.tile(self._acceleration, points)
-        g = np.concatenate([limit, limit, np.ones(m_vel)])  # velocity rows divided by v²
-        return a, b, np.zeros_like(a), F, g, None, None
+        _, p1, p2 = path.evaluate(grid)
+        _, p1_end, p2_end = path.evaluate(np.append(grid[1:], grid[-1]), left=True)
+        delta = np.append(np.diff(grid), 0.0)[:, None]
+        a = np.hstack([p1, p1_end + 2.0 * delta * p2_end])
+        b = np.hstack([p2, p2_end])
+        m = a.shape[1]
+        F = np.vstack([np.eye(m), -np.eye(m)])
+        limit = np.tile(self._acceleration, 4)
+        return a, b, np.zeros_like(a), F, limit, None, None
 
 
-def _holds_waypoint(grid: FloatArray, knots: FloatArray) -> NDArray[np.bool_]:
-    """Per stage (N+1,), whether a waypoint lies strictly inside its grid interval (False for the last)."""
-    inside = np.zeros(grid.size, dtype=bool)
-    inner = knots[1:-1]
-    cell = np.searchsorted(grid, inner, side="right") - 1
-    strictly = (cell >= 0) & (cell < grid.size - 1) & (inner > grid[np.clip(cell, 0, grid.size - 1)])
-    inside[cell[strictly]] = True
-    return inside
+class _InnerRows(tc.LinearConstraint):
+    """The packed collocation rows a u + b x + c <= 0 of :mod:`.collocation`, computed for one grid."""
+
+    def __init__(self, rows: CollocationRows, grid: FloatArray, dof: int) -> None:
+        super().__init__()
+        self.dof = dof
+        self.identical = True
+        self._rows = rows
+        self._grid = grid
+
+    def compute_constraint_params(
+        self, path: Any, gridpoints: np.ndarray, *args: Any, **kwargs: Any
+    ) -> tuple:
+        if not np.array_equal(np.asarray(gridpoints), self._grid):
+            raise InvalidInputError("the collocation rows were computed for another grid")
+        rows = self._rows
+        m = rows.a.shape[1]
+        return rows.a, rows.b, rows.c, np.eye(m), np.zeros(m), None, None
 
 
 class _PathTorque(tc.LinearConstraint):
@@ -197,18 +163,22 @@ class _PathTorque(tc.LinearConstraint):
         return _one_sided(a, b, b_left, c, F, g, grid)
 
 
-def toppra_constraints(problem: TimingProblem) -> list[Any]:
+def toppra_constraints(problem: TimingProblem, grid: FloatArray) -> tuple[list[Any], CollocationRows]:
+    """TOPP-RA's constraints on ``grid``, and the collocation rows among them."""
     path_joints = problem.velocity.size
     knots = problem.path.knots
+    rows = collocation_rows(problem.path, grid, problem.velocity, problem.acceleration)
     constraints: list[Any] = [
         _VelocityLimit(np.column_stack([-problem.velocity, problem.velocity])),
-        _PathKinematics(problem.velocity, problem.acceleration),
+        _PathAcceleration(problem.acceleration),
     ]
+    if rows.count:
+        constraints.append(_InnerRows(rows, grid, path_joints))
     if problem.dynamics is not None and problem.effort is not None:
         constraints.append(_PathTorque(problem.dynamics, problem.effort, path_joints, knots))
     if problem.demo is not None:
         constraints.append(_PathSpeedLimit(problem.demo, path_joints))
-    return constraints
+    return constraints, rows
 
 
 @functools.cache
@@ -226,17 +196,27 @@ def single_threaded_blas() -> contextlib.AbstractContextManager[Any]:
     return _blas_controller().limit(limits=1, user_api="blas")
 
 
-def solve_toppra(problem: TimingProblem, grid: FloatArray) -> ConstAccelLaw:
+def _instance(constraints: list[Any], problem: TimingProblem, grid: FloatArray) -> Any:
+    return toppra.algorithm.TOPPRA(
+        constraints, problem.path, gridpoints=grid, solver_wrapper="seidel", parametrizer="ParametrizeConstAccel"
+    )
+
+
+def solve_toppra(problem: TimingProblem, grid: FloatArray) -> tuple[ConstAccelLaw, CollocationRows]:
+    """TOPP-RA (seidel) on ``grid``: the time law, and the collocation rows it used.
+
+    The passes are :mod:`.passes` (toppra's, step for step); where they fail, toppra's own
+    ``compute_parameterization`` runs on a fresh instance for the diagnosis.
+    """
+    constraints, rows = toppra_constraints(problem, grid)
     with single_threaded_blas():
-        instance = toppra.algorithm.TOPPRA(
-            toppra_constraints(problem),
-            problem.path,
-            gridpoints=grid,
-            solver_wrapper="seidel",
-            parametrizer="ParametrizeConstAccel",
-        )
-        _, sd, _, controllable = instance.compute_parameterization(0.0, 0.0, return_data=True)
-    code = instance.problem_data.return_code
-    if code != toppra.algorithm.ParameterizationReturnCode.Ok or sd is None or np.isnan(sd).any():
-        raise diagnose(problem, grid, instance, controllable, code)
-    return ConstAccelLaw(grid, np.asarray(sd, dtype=np.float64), problem.path.knots)
+        wrapper = _instance(constraints, problem, grid).solver_wrapper
+        sets = controllable_sets(wrapper, grid.size - 1)
+        sd = None if sets is None else forward_pass(wrapper, sets)
+        if sd is None or np.isnan(sd).any():
+            instance = _instance(constraints, problem, grid)
+            _, sd, _, controllable = instance.compute_parameterization(0.0, 0.0, return_data=True)
+            code = instance.problem_data.return_code
+            if code != toppra.algorithm.ParameterizationReturnCode.Ok or sd is None or np.isnan(sd).any():
+                raise diagnose(problem, grid, instance, controllable, code)
+    return ConstAccelLaw(grid, np.asarray(sd, dtype=np.float64), problem.path.knots), rows

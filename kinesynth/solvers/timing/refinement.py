@@ -50,6 +50,8 @@ class Refined:
     grid: FloatArray
     measured: Measured
     rounds: int
+    #: The collocation rows of the last solve (inner points between grid points, :mod:`.collocation`).
+    inner_rows: int
     #: Why refinement stopped with limits still exceeded ("" when they hold): "rounds", "size" or "solve".
     stopped: str
 
@@ -99,21 +101,21 @@ def refine(problem: TimingProblem, grid: FloatArray) -> Refined:
     The first solve's ``InfeasibleError`` propagates; a refined grid on which TOPP-RA fails (rare: the
     finer grid sees a constraint the coarse one missed) ends the refinement with the last solution.
     """
-    law = solve_toppra(problem, grid)
+    law, rows = solve_toppra(problem, grid)
     measured = measure_law(problem, law)
     for rounds in range(REFINE_ROUNDS + 1):
         points = refinement_points(problem.path.knots, grid, measured.s, limit_ratios(problem, measured))
         if points.size == 0:
-            return Refined(law, grid, measured, rounds, "")
+            return Refined(law, grid, measured, rounds, rows.count, "")
         if rounds == REFINE_ROUNDS:
-            return Refined(law, grid, measured, rounds, "rounds")
+            return Refined(law, grid, measured, rounds, rows.count, "rounds")
         if grid.size + points.size > GRID_MAX_POINTS:
-            return Refined(law, grid, measured, rounds, "size")
+            return Refined(law, grid, measured, rounds, rows.count, "size")
         finer = np.unique(np.concatenate([grid, points]))
         try:
-            law = solve_toppra(problem, finer)
+            law, rows = solve_toppra(problem, finer)
         except InfeasibleError:
-            return Refined(law, grid, measured, rounds, "solve")
+            return Refined(law, grid, measured, rounds, rows.count, "solve")
         grid = finer
         measured = measure_law(problem, law)
     raise AssertionError("unreachable")
