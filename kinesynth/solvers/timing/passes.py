@@ -44,7 +44,7 @@ def controllable_sets(wrapper: Any, stages: int) -> FloatArray | None:
 def forward_pass(wrapper: Any, sets: FloatArray) -> FloatArray | None:
     """The path velocities ṡ_i (N+1,) from rest, greedy within the controllable sets, or None."""
     stages = sets.shape[0] - 1
-    if SMALL < sets[0, 0] or sets[0, 1] + SMALL < 0.0:
+    if sets[0, 0] > SMALL or sets[0, 1] + SMALL < 0.0:
         return None  # rest is not controllable
     deltas = [float(d) for d in np.asarray(wrapper.get_deltas())]
     low, high = sets[:, 0].tolist(), sets[:, 1].tolist()
