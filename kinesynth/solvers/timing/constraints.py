@@ -198,7 +198,11 @@ def single_threaded_blas() -> contextlib.AbstractContextManager[Any]:
 
 def _instance(constraints: list[Any], problem: TimingProblem, grid: FloatArray) -> Any:
     return toppra.algorithm.TOPPRA(
-        constraints, problem.path, gridpoints=grid, solver_wrapper="seidel", parametrizer="ParametrizeConstAccel"
+        constraints,
+        problem.path,
+        gridpoints=grid,
+        solver_wrapper="seidel",
+        parametrizer="ParametrizeConstAccel",
     )
 
 
