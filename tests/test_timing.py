@@ -24,9 +24,9 @@ from kinesynth.errors import InfeasibleError, InvalidInputError, KinesynthWarnin
 from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
-from kinesynth.solvers.timing import api as timing_api
 from kinesynth.solvers.timing import constraints as timing_constraints
 from kinesynth.solvers.timing import refinement as timing_refinement
+from kinesynth.solvers.timing import verification as timing_verification
 from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
 
 RTOL = timing.VERIFY_RTOL
@@ -311,7 +311,7 @@ def test_verification_refuses_a_trajectory_over_the_limits(
     # Without grid refinement and the uniform slowdown that remove TOPP-RA's excess between grid points,
     # a coarse grid gives a trajectory over the limits: verification must refuse it.
     monkeypatch.setattr(timing_refinement, "REFINE_ROUNDS", 0)
-    monkeypatch.setattr(timing_api, "kinematic_stretch", lambda problem, measured: 1.0)
+    monkeypatch.setattr(timing_verification.Checked, "kinematic_stretch", lambda checked: 1.0)
     with pytest.raises(InfeasibleError, match="fails verification"):
         ks.time_parameterize(isac, random_waypoints(isac, 0, 8), grid_points=12)
 

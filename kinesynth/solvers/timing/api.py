@@ -21,15 +21,17 @@ from kinesynth.solvers.timing.problem import TimingProblem, build_problem, jerk_
 from kinesynth.solvers.timing.refinement import REFINE_RTOL, Refined, limit_ratios, refine
 from kinesynth.solvers.timing.verification import (
     LimitCheck,
+    check_law,
     check_sample_count,
+    check_stretched,
     kinematic_stretch,
     limit_check,
     measure,
     measure_law,
-    measure_stretched,
     require_within,
     torque_stretch,
     verify,
+    verify_checked,
     where,
 )
 from kinesynth.trajectory import Trajectory
@@ -101,8 +103,8 @@ def _round_to_period(law: Any, factor: float, period: float, joints: int) -> Any
 
 def _repair_warning(problem: TimingProblem, refined: Refined, needed: float) -> str:
     """The warning for a slowdown that grid refinement could not avoid, with advice that helps."""
-    ratio = limit_ratios(problem, refined.measured)
-    s = float(refined.measured.s[int(np.argmax(ratio))])
+    ratio = limit_ratios(problem, refined.checked)
+    s = float(refined.checked.s[int(np.argmax(ratio))])
     advice = {
         "rounds": f"a finer starting grid would: pass grid_points={min(2 * refined.grid.size, GRID_MAX_POINTS)}",
         "size": f"the grid reached its cap of {GRID_MAX_POINTS} points; smooth or resample the path there",
@@ -240,10 +242,11 @@ def time_parameterize_detailed(
     # Remove any excess between grid points by a uniform slowdown, rounded to whole periods; the output
     # samples move with it, so measure again until nothing exceeds (one or two rounds in practice).
     needed = 1.0
-    measured = refined.measured if refined is not None else measure_law(problem, law)
+    checked = refined.checked if refined is not None else check_law(problem, law)
+    samples = None
     for round_index in range(_REPAIR_ROUNDS):
         try:
-            k = torque_stretch(problem, measured, kinematic_stretch(problem, measured))
+            k = torque_stretch(problem, checked, checked.kinematic_stretch())
         except InfeasibleError as err:
             if reason is None:
                 raise
@@ -256,17 +259,17 @@ def time_parameterize_detailed(
             break
         needed *= max(k, 1.0)
         slower = _round_to_period(law, k, period, len(problem.names))
-        measured = measure_stretched(problem, measured, slower, slower.duration / law.duration)
+        checked, samples = check_stretched(problem, checked, slower, slower.duration / law.duration)
         law = slower
     if refined is not None and needed > 1.0 + REPAIR_WARNING:
         warn(_repair_warning(problem, refined, needed))
-    velocity, acceleration, torque_check = verify(problem, measured, start)
-    steps = round(law.duration / period)
-    sample_times = np.arange(steps + 1) * period
-    # The output samples are among the check points: take their positions from there.
-    at = np.minimum(np.searchsorted(measured.times, sample_times), measured.times.size - 1)
-    positions, velocities, accelerations = measured.q[at], measured.qd[at], measured.qdd[at]
-    path_positions: FloatArray | None = measured.s[at]
+    velocity, acceleration, torque_check = verify_checked(problem, checked, start)
+    if samples is None:  # no round ran (rounding to whole periods always runs one)
+        raise InvalidInputError("the timing law was never sampled: no repair round ran")
+    # The output samples are among the check points: evaluated in full by the last stretch.
+    sample_times = samples.times
+    positions, velocities, accelerations = samples.q, samples.qd, samples.qdd
+    path_positions: FloatArray | None = samples.s
     positions[0], positions[-1] = problem.path.points[0], problem.path.points[-1]
     # At rest before the start and after the end: the velocity is zero there, and so is the acceleration
     # on the outer side of its jump (TOPP-RA's bang-bang start and stop).
@@ -276,10 +279,8 @@ def time_parameterize_detailed(
 
     jerk_after = window = deviation = None
     if jerk_limit is not None:
-        m = measured
-        for round_index in range(_SMOOTHING_ROUNDS):
-            if round_index:
-                m = measure_law(problem, law)
+        for _ in range(_SMOOTHING_ROUNDS):
+            m = measure_law(problem, law)
             periods = box_window(acceleration_spread(m.qdd), jerk_limit, period)
             smooth = box_smooth(Motion(problem.path, law), period, periods)
             steps = smooth.positions.shape[0] - 1

@@ -81,6 +81,14 @@ class JointPath(toppra.interpolator.AbstractGeometricPath):
         p2 = 6.0 * c0 * tau + 2.0 * c1
         return p, p1, p2
 
+    def derivatives(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """p', p'' (len(s), n) (right limits at waypoints): :meth:`evaluate` without the positions."""
+        c = self._pchip.c
+        i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)
+        tau = (s - self.knots[i])[:, None]
+        c0, c1 = c[0, i], c[1, i]
+        return (3.0 * c0 * tau + 2.0 * c1) * tau + c[2, i], 6.0 * c0 * tau + 2.0 * c1
+
     def third(self, s: FloatArray) -> FloatArray:
         """The third derivative (len(s), n): constant on each PCHIP piece (right limits at waypoints)."""
         i = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, self.knots.size - 2)

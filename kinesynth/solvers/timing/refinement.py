@@ -30,7 +30,7 @@ from kinesynth.solvers.timing.constraints import solve_toppra
 from kinesynth.solvers.timing.laws import ConstAccelLaw
 from kinesynth.solvers.timing.path import GRID_MAX_POINTS
 from kinesynth.solvers.timing.problem import TimingProblem
-from kinesynth.solvers.timing.verification import Measured, measure_law
+from kinesynth.solvers.timing.verification import Checked, check_law
 
 FloatArray = NDArray[np.float64]
 
@@ -44,11 +44,11 @@ MIN_SPLIT = 0.1
 
 @dataclass(frozen=True)
 class Refined:
-    """The last TOPP-RA solution, its grid, its measurement, and the refinement rounds run."""
+    """The last TOPP-RA solution, its grid, its check, and the refinement rounds run."""
 
     law: ConstAccelLaw
     grid: FloatArray
-    measured: Measured
+    checked: Checked
     rounds: int
     #: The collocation rows of the last solve (inner points between grid points, :mod:`.collocation`).
     inner_rows: int
@@ -56,14 +56,11 @@ class Refined:
     stopped: str
 
 
-def limit_ratios(problem: TimingProblem, m: Measured) -> FloatArray:
+def limit_ratios(problem: TimingProblem, m: Checked) -> FloatArray:
     """Per check point, the uniform slowdown that would bring it within the limits: the largest of
     |q̇| / v_max and sqrt(|q̈| / a_max) over joints (velocities scale as 1/k, accelerations as 1/k²) and of
     |τ| / τ_max (a bound: torques scale as g + (τ − g)/k²)."""
-    ratio = np.maximum(
-        np.max(np.abs(m.qd) / problem.velocity, axis=1),
-        np.sqrt(np.max(np.abs(m.qdd) / problem.acceleration, axis=1)),
-    )
+    ratio = np.maximum(m.velocity, np.sqrt(m.acceleration))
     if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
         ratio = np.maximum(ratio, np.max(np.abs(m.gravity + m.dynamic) / problem.effort, axis=1))
     return ratio
@@ -102,7 +99,7 @@ def refine(problem: TimingProblem, grid: FloatArray) -> Refined:
     finer grid sees a constraint the coarse one missed) ends the refinement with the last solution.
     """
     law, rows = solve_toppra(problem, grid)
-    measured = measure_law(problem, law)
+    measured = check_law(problem, law)
     for rounds in range(REFINE_ROUNDS + 1):
         points = refinement_points(problem.path.knots, grid, measured.s, limit_ratios(problem, measured))
         if points.size == 0:
@@ -117,5 +114,5 @@ def refine(problem: TimingProblem, grid: FloatArray) -> Refined:
         except InfeasibleError:
             return Refined(law, grid, measured, rounds, rows.count, "solve")
         grid = finer
-        measured = measure_law(problem, law)
+        measured = check_law(problem, law)
     raise AssertionError("unreachable")

@@ -27,6 +27,7 @@ VERIFY_RTOL = 1e-3
 CHECK_FRACTIONS = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)
 #: Largest output: samples × joints (the check points hold several arrays of that size).
 MAX_VALUES = 20_000_000
+_BLOCK = 1024
 
 
 @dataclass(frozen=True)
@@ -97,35 +98,115 @@ def measure_law(problem: TimingProblem, law: Any) -> Measured:
     return measure(problem, times, q, qd, qdd, s)
 
 
-def measure_stretched(problem: TimingProblem, m: Measured, law: Any, ratio: float) -> Measured:
-    """The measurement of ``law``, the law measured in ``m`` slowed down uniformly by ``ratio``.
+@dataclass
+class Checked:
+    """The limits at the check points, reduced over the joints: per point the worst |q̇_j| / v_j and
+    |q̈_j| / a_j and the joints where they are; the torques (S, m) in full (gravity and the rest, which
+    scales as 1/k² in time) when they are limited."""
 
-    Exact without evaluating the path again: at time ratio·t the motion is where it was at t, its
-    velocities divided by ratio, its accelerations (and the non-gravity part of the torques) by ratio².
-    Only the output samples of the slower law (new times) are evaluated; they replace any check point
-    at the same time.
+    times: FloatArray
+    s: FloatArray
+    velocity: FloatArray
+    velocity_joint: NDArray[np.intp]
+    acceleration: FloatArray
+    acceleration_joint: NDArray[np.intp]
+    gravity: FloatArray | None
+    dynamic: FloatArray | None
+
+    @classmethod
+    def of(cls, problem: TimingProblem, m: Measured) -> Checked:
+        velocity, velocity_joint = _worst(m.qd, 1.0 / problem.velocity)
+        acceleration, acceleration_joint = _worst(m.qdd, 1.0 / problem.acceleration)
+        return cls(
+            m.times, m.s, velocity, velocity_joint, acceleration, acceleration_joint, m.gravity, m.dynamic
+        )
+
+    def kinematic_stretch(self) -> float:
+        """The uniform slowdown that brings every point within the velocity and acceleration limits."""
+        return max(float(np.max(self.velocity)), math.sqrt(float(np.max(self.acceleration))))
+
+
+def _worst(values: FloatArray, inverse_limit: FloatArray) -> tuple[FloatArray, NDArray[np.intp]]:
+    """Per row of ``values`` (S, n), the largest |value_j| × inverse_limit_j and its joint."""
+    ratio = np.abs(values) * inverse_limit
+    joint = np.argmax(ratio, axis=1)
+    return ratio[np.arange(ratio.shape[0]), joint], joint
+
+
+def check_law(problem: TimingProblem, law: Any) -> Checked:
+    """``law`` checked at :func:`check_times` (the values of :func:`measure_law`, reduced over the joints
+    block by block without the positions; in full where torques are limited)."""
+    if problem.dynamics is not None:
+        return Checked.of(problem, measure_law(problem, law))
+    times = check_times(law, problem.period, len(problem.names))
+    s, sd, sdd = law.evaluate(times)
+    inverse_velocity, inverse_acceleration = 1.0 / problem.velocity, 1.0 / problem.acceleration
+    velocity, acceleration = np.empty(s.size), np.empty(s.size)
+    velocity_joint, acceleration_joint = np.empty(s.size, np.intp), np.empty(s.size, np.intp)
+    for a in range(0, s.size, _BLOCK):  # blocks keep the temporaries in cache
+        b = min(a + _BLOCK, s.size)
+        p1, p2 = problem.path.derivatives(s[a:b])
+        v, u = sd[a:b, None], sdd[a:b, None]
+        velocity[a:b], velocity_joint[a:b] = _worst(p1 * v, inverse_velocity)
+        acceleration[a:b], acceleration_joint[a:b] = _worst(p2 * (v * v) + p1 * u, inverse_acceleration)
+    return Checked(times, s, velocity, velocity_joint, acceleration, acceleration_joint, None, None)
+
+
+def check_stretched(problem: TimingProblem, c: Checked, law: Any, ratio: float) -> tuple[Checked, Measured]:
+    """The check of ``law``, the law checked in ``c`` slowed down uniformly by ``ratio``, and its output
+    samples in full.
+
+    Exact without evaluating the path again at the check points: at time ratio·t the motion is where it
+    was at t, its velocity ratios divided by ratio, its acceleration ratios (and the non-gravity part of
+    the torques) by ratio². Only the output samples of the slower law (new times) are evaluated; they
+    replace any check point at the same time.
     """
     samples = np.arange(check_sample_count(law.duration, problem.period, len(problem.names))) * problem.period
     q, qd, qdd, s = Motion(problem.path, law).evaluate(samples)
     fresh = measure(problem, samples, q, qd, qdd, s)
-    times, first = np.unique(np.concatenate([samples, m.times * ratio]), return_index=True)
-    old = {"qd": m.qd / ratio, "qdd": m.qdd / ratio**2}
+    new = Checked.of(problem, fresh)
+    times, first = np.unique(np.concatenate([samples, c.times * ratio]), return_index=True)
 
-    def merged(new: FloatArray | None, previous: FloatArray | None) -> FloatArray | None:
-        if new is None or previous is None:
+    def merged(values: FloatArray | None, previous: FloatArray | None) -> Any:
+        if values is None or previous is None:
             return None
-        return np.concatenate([new, previous])[first]
+        return np.concatenate([values, previous])[first]
 
-    dynamic = None if m.dynamic is None else m.dynamic / ratio**2
-    return Measured(
+    dynamic = None if c.dynamic is None else c.dynamic / ratio**2
+    checked = Checked(
         times,
-        np.concatenate([s, m.s])[first],
-        np.concatenate([q, m.q])[first],
-        np.concatenate([qd, old["qd"]])[first],
-        np.concatenate([qdd, old["qdd"]])[first],
-        merged(fresh.gravity, m.gravity),
+        merged(new.s, c.s),
+        merged(new.velocity, c.velocity / ratio),
+        merged(new.velocity_joint, c.velocity_joint),
+        merged(new.acceleration, c.acceleration / ratio**2),
+        merged(new.acceleration_joint, c.acceleration_joint),
+        merged(fresh.gravity, c.gravity),
         merged(fresh.dynamic, dynamic),
     )
+    return checked, fresh
+
+
+def verify_checked(
+    problem: TimingProblem, c: Checked, offset: float
+) -> tuple[LimitCheck, LimitCheck, LimitCheck | None]:
+    """:func:`verify` on a :class:`Checked`: the worst point of each kind of limit, or InfeasibleError."""
+
+    def worst(kind: str, ratio: FloatArray, joint: NDArray[np.intp], limit: FloatArray) -> LimitCheck:
+        i = int(np.argmax(ratio))
+        j = int(joint[i])
+        return LimitCheck(
+            kind, float(ratio[i]), problem.names[j], float(c.times[i] + offset), float(limit[j])
+        )
+
+    velocity = worst("velocity", c.velocity, c.velocity_joint, problem.velocity)
+    acceleration = worst("acceleration", c.acceleration, c.acceleration_joint, problem.acceleration)
+    torque = None
+    if c.gravity is not None and c.dynamic is not None and problem.effort is not None:
+        torque = limit_check(
+            "torque", c.gravity + c.dynamic, problem.effort, c.times, problem.effort_names, offset
+        )
+    require_within([velocity, acceleration, torque])
+    return velocity, acceleration, torque
 
 
 def kinematic_stretch(problem: TimingProblem, m: Measured) -> float:
@@ -134,7 +215,7 @@ def kinematic_stretch(problem: TimingProblem, m: Measured) -> float:
     return max(rv, math.sqrt(ra))
 
 
-def torque_stretch(problem: TimingProblem, m: Measured, k_min: float) -> float:
+def torque_stretch(problem: TimingProblem, m: Measured | Checked, k_min: float) -> float:
     """Smallest k >= k_min with |g + d / k²| <= limit at every measured sample.
 
     With y = 1/k², each sample and joint allows y in an interval (the torque is affine in y); the
