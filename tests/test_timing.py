@@ -24,7 +24,10 @@ from kinesynth.errors import InfeasibleError, InvalidInputError, KinesynthWarnin
 from kinesynth.solvers import timing
 from kinesynth.solvers.jerk import finite_difference_jerk
 from kinesynth.solvers.timing import JointPath, TimingResult, make_grid, time_parameterize_detailed
+from kinesynth.solvers.timing import collocation as timing_collocation
 from kinesynth.solvers.timing import constraints as timing_constraints
+from kinesynth.solvers.timing import passes as timing_passes
+from kinesynth.solvers.timing import problem as timing_problem
 from kinesynth.solvers.timing import refinement as timing_refinement
 from kinesynth.solvers.timing import verification as timing_verification
 from kinesynth.solvers.timing.laws import ConstAccelLaw, Motion
@@ -555,3 +558,93 @@ def test_every_robot_has_a_jerk_limit() -> None:
     panda = ks.load_robot("panda")
     arm = [panda.joint_index(f"panda_joint{i}") for i in range(1, 8)]
     np.testing.assert_array_equal(panda.jerk_limit[arm], 7500.0)
+
+
+# --- collocation rows only where needed; TOPP-RA's passes ----------------------------------------------
+def plain_rows_solution(robot: ks.Robot, waypoints: np.ndarray, grid_points: int) -> tuple:
+    """TOPP-RA with the rows at the grid points only (no inner collocation rows), checked between them."""
+    problem, _ = timing_problem.build_problem(robot, waypoints, 1.0, 1.0, False, 1.0, RATE, "time_optimal")
+    grid = make_grid(problem.path, grid_points)
+    _, rows = timing_constraints.toppra_constraints(problem, grid)
+    plain, _ = timing_constraints.toppra_constraints(problem, grid, inner=False)
+    assert rows.count > 0
+    instance = toppra.algorithm.TOPPRA(plain, problem.path, gridpoints=grid, solver_wrapper="seidel")
+    _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    return problem, grid, rows, ConstAccelLaw(grid, sd, problem.path.knots)
+
+
+def between_grid_points(problem, grid: np.ndarray, law: ConstAccelLaw) -> tuple[np.ndarray, np.ndarray]:
+    """Per grid interval and joint, the largest |q̈_j| / a_j and (q̇_j / v_j)² at 64 points inside it."""
+    t = law.node_times[:-1, None] + np.linspace(0.0, 1.0, 66)[1:-1] * np.diff(law.node_times)[:, None]
+    _, qd, qdd, _ = Motion(problem.path, law).evaluate(t.ravel())
+    shape = (grid.size - 1, 64, -1)
+    acceleration = (np.abs(qdd) / problem.acceleration).reshape(shape).max(axis=1)
+    velocity = ((qd / problem.velocity) ** 2).reshape(shape).max(axis=1)
+    return acceleration, velocity
+
+
+@pytest.mark.parametrize("name, seed", [("isac_arm", 0), ("ur5", 3), ("talos", 1)])
+def test_inner_rows_go_only_where_the_grid_rows_could_leave_an_excess(name: str, seed: int) -> None:
+    robot = ks.load_robot(name)
+    waypoints = random_waypoints(robot, seed, 6)
+    problem, grid, rows, law = plain_rows_solution(robot, waypoints, None)
+    acceleration, velocity = between_grid_points(problem, grid, law)
+    bound_acc, bound_vel = timing_collocation.excess_bounds(
+        problem.path, grid, problem.velocity, problem.acceleration
+    )
+    # the a priori bounds hold on the plain solution (whose rows keep the grid points within the limits)
+    assert np.all(acceleration <= 1.0 + bound_acc + 1e-9) and np.all(velocity <= 1.0 + bound_vel + 1e-9)
+    # the plain rows do let joints exceed their limits between grid points; each such (interval, joint)
+    # gets inner rows of that kind, and a minority of them get any: fewer than a third of the rows of
+    # collocation everywhere (2 acceleration rows at the midpoint and 3 velocity rows per joint and interval)
+    has_rows = np.zeros((2, grid.size - 1, problem.velocity.size), dtype=bool)
+    has_rows[rows.kind, rows.stage, rows.joint] = True
+    tol = timing_collocation.COLLOCATION_TOL
+    over_acc, over_vel = acceleration > 1.0 + tol, velocity > 1.0 + tol
+    assert over_acc.any() or over_vel.any()
+    assert np.all(has_rows[0][over_acc]) and np.all(has_rows[1][over_vel])
+    assert has_rows.any(axis=0).mean() < 0.4 and rows.count < 5 * has_rows[0].size / 3
+    # with them, TOPP-RA's own timing is within the limits between grid points but for what the
+    # verification refines or removes by a slowdown of at most REFINE_RTOL
+    result = time_parameterize_detailed(robot, waypoints)
+    assert result.inner_rows == rows.count or result.refinement_rounds > 0
+    rv, ra = fd_ratios(robot, result.trajectory)
+    assert rv <= 1 + RTOL and ra <= 1 + RTOL and result.worst_ratio <= 1 + RTOL
+    assert result.stretch < 1 + 1.0 / (RATE * result.toppra_duration) + timing_refinement.REFINE_RTOL
+
+
+def test_a_coarse_grid_gets_inner_rows_and_the_bounds_hold_there() -> None:
+    robot = ks.load_robot("panda")
+    problem, grid, rows, law = plain_rows_solution(robot, random_waypoints(robot, 2, 6), 30)
+    acceleration, velocity = between_grid_points(problem, grid, law)
+    bound_acc, bound_vel = timing_collocation.excess_bounds(
+        problem.path, grid, problem.velocity, problem.acceleration
+    )
+    assert acceleration.max() > 1.01  # the plain rows are far from enough on 30 points
+    assert np.all(acceleration <= 1.0 + bound_acc + 1e-9) and np.all(velocity <= 1.0 + bound_vel + 1e-9)
+    assert set(rows.fraction[rows.kind == 0].round(6)) <= {0.25, 0.5, 0.75}
+
+
+def test_inner_points_fall_with_the_bound() -> None:
+    tol = timing_collocation.COLLOCATION_TOL
+    bounds = np.array([0.0, 0.5 * tol, 2.0 * tol, 4.0 * tol, 5.0 * tol, 16.0 * tol, 1e9 * tol, np.inf])
+    np.testing.assert_array_equal(timing_collocation.inner_points(bounds), [0, 0, 1, 1, 3, 3, 3, 3])
+
+
+@pytest.mark.parametrize("name, grid_points", [("isac_arm", 12), ("ur5", None), ("talos", 100)])
+def test_toppra_passes_are_toppras_to_the_last_bit(name: str, grid_points: int | None) -> None:
+    robot = ks.load_robot(name)
+    problem, _ = timing_problem.build_problem(
+        robot, random_waypoints(robot, 4), 1.0, 1.0, False, 1.0, RATE, "time_optimal"
+    )
+    grid = make_grid(problem.path, grid_points)
+    constraints, _ = timing_constraints.toppra_constraints(problem, grid)
+
+    def instance() -> toppra.algorithm.TOPPRA:
+        return toppra.algorithm.TOPPRA(constraints, problem.path, gridpoints=grid, solver_wrapper="seidel")
+
+    _, sd, _, sets = instance().compute_parameterization(0.0, 0.0, return_data=True)
+    wrapper = instance().solver_wrapper
+    ours = timing_passes.controllable_sets(wrapper, grid.size - 1)
+    np.testing.assert_array_equal(ours, sets)
+    np.testing.assert_array_equal(timing_passes.forward_pass(wrapper, ours), sd)

@@ -63,7 +63,8 @@ class TimingResult:
     ``grid``: the final (refined) TOPP-RA grid; ``path_speed``: TOPP-RA's ṡ at its points, before the
     stretch (None for the fallback). ``path_positions``: the path parameter s of every output sample
     (None after jerk smoothing, which leaves the path). ``refinement_rounds``: grid refinement rounds.
-    ``jerk``: the worst verified jerk ratio (mode ``"jerk_limited"``; None otherwise). For that mode
+    ``jerk``: the worst verified jerk ratio (mode ``"jerk_limited"``; None otherwise). ``inner_rows``: the
+    collocation rows between grid points of the last TOPP-RA solve (:mod:`.collocation`; 0 for the fallback). For that mode
     ``toppra_duration``, ``grid`` and ``path_speed`` are those of the TOPP-RA warm start.
     """
 
@@ -86,6 +87,7 @@ class TimingResult:
     path_positions: FloatArray | None
     refinement_rounds: int
     jerk: LimitCheck | None = None
+    inner_rows: int = 0
 
     @property
     def worst_ratio(self) -> float:
@@ -166,6 +168,7 @@ def _jerk_limited(problem: TimingProblem, start: float, grid: FloatArray, jerk: 
         path_positions=measured.s[at],
         refinement_rounds=refined.rounds,
         jerk=jerk_check,
+        inner_rows=refined.inner_rows,
     )
 
 
@@ -326,6 +329,7 @@ def time_parameterize_detailed(
         path_speed=None if refined is None else refined.law.sd,
         path_positions=path_positions,
         refinement_rounds=0 if refined is None else refined.rounds,
+        inner_rows=0 if refined is None else refined.inner_rows,
     )
 
 

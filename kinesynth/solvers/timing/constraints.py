@@ -163,8 +163,11 @@ class _PathTorque(tc.LinearConstraint):
         return _one_sided(a, b, b_left, c, F, g, grid)
 
 
-def toppra_constraints(problem: TimingProblem, grid: FloatArray) -> tuple[list[Any], CollocationRows]:
-    """TOPP-RA's constraints on ``grid``, and the collocation rows among them."""
+def toppra_constraints(
+    problem: TimingProblem, grid: FloatArray, inner: bool = True
+) -> tuple[list[Any], CollocationRows]:
+    """TOPP-RA's constraints on ``grid``, and the collocation rows (among them unless ``inner`` is False:
+    then the rows at the grid points only)."""
     path_joints = problem.velocity.size
     knots = problem.path.knots
     rows = collocation_rows(problem.path, grid, problem.velocity, problem.acceleration)
@@ -172,7 +175,7 @@ def toppra_constraints(problem: TimingProblem, grid: FloatArray) -> tuple[list[A
         _VelocityLimit(np.column_stack([-problem.velocity, problem.velocity])),
         _PathAcceleration(problem.acceleration),
     ]
-    if rows.count:
+    if inner and rows.count:
         constraints.append(_InnerRows(rows, grid, path_joints))
     if problem.dynamics is not None and problem.effort is not None:
         constraints.append(_PathTorque(problem.dynamics, problem.effort, path_joints, knots))
