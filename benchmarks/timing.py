@@ -20,7 +20,12 @@ sampled at 100 Hz:
 The table gives the median time over repeats (the sides alternate), the ratio ours / raw with the
 target (at most 1.2) and ours / raw 1 thread, and the motion durations; ``raw excess`` is the largest
 velocity or acceleration ratio of raw TOPP-RA's output on a 1 ms grid (1 = at the limit), the excess
-ours removes. The load average is printed with the table (the machine is shared).
+ours removes. The load average is printed with the table (the machine is shared). The counts table gives
+what does not depend on the load: TOPP-RA solves (1 + refinement rounds), grid points, LP rows per stage
+(raw: 2 + 4n, toppra's interpolation discretisation of the acceleration limits and the two rows of the
+next controllable set; ours adds the packed collocation rows of :mod:`kinesynth.solvers.timing.collocation`,
+mostly padding that Seidel's LP passes over at the cost of one test each), the collocation rows in all
+and the check points of the verification.
 
 The jerk table (robot.jerk_limit): durations and solve times on the same seeded paths. TOPP-RA (no jerk
 limit) on the C² path of mode "jerk_limited" is a lower bound on the NLP's duration on that path;
@@ -56,6 +61,10 @@ from threadpoolctl import threadpool_limits
 
 import kinesynth as ks
 from kinesynth.solvers.timing import JointPath, make_grid
+from kinesynth.solvers.timing.collocation import collocation_rows
+from kinesynth.solvers.timing.laws import ConstAccelLaw
+from kinesynth.solvers.timing.problem import build_problem
+from kinesynth.solvers.timing.verification import check_law
 
 try:
     from benchmarks.timers import median_cpu_seconds, median_seconds
@@ -180,7 +189,34 @@ def main(argv: Sequence[str] | None = None) -> None:
                 flush=True,
             )
     print(f"\nworst ratio {worst:.2f} (target <= {TARGET_RATIO:g}); load average {load_average()}")
+    print_counts(grids)
     projection_benchmark(args.quick)
+
+
+def print_counts(grids: Sequence[int | None]) -> None:
+    """The deterministic counts of ``time_parameterize`` on the benchmark's paths (see the docstring)."""
+    print(
+        "\n| robot | grid | solves | final grid | LP rows / stage raw | ours (packed width) | collocation rows "
+        "| of joints × intervals × 5 | check points |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name in ROBOTS:
+        robot = ks.load_robot(name)
+        for grid_points in grids:
+            result = ks.solvers.timing.time_parameterize_detailed(
+                robot, waypoints(robot), grid_points=grid_points, rate_hz=RATE_HZ
+            )
+            problem, _ = build_problem(robot, waypoints(robot), 1.0, 1.0, False, 1.0, RATE_HZ, "time_optimal")
+            rows = collocation_rows(problem.path, result.grid, problem.velocity, problem.acceleration)
+            checks = check_law(problem, ConstAccelLaw(result.grid, result.path_speed, problem.path.knots))
+            plain = 2 + 4 * robot.nq
+            everywhere = 5 * robot.nq * (result.grid.size - 1)
+            print(
+                f"| {name} | {grid_points or 'auto'} | {result.refinement_rounds + 1} | {result.grid_size} | "
+                f"{plain} | {plain + rows.a.shape[1]} | {result.inner_rows} | {result.inner_rows / everywhere:.3f} "
+                f"| {checks.times.size} |",
+                flush=True,
+            )
 
 
 def arm_sweep(robot: ks.Robot, samples: int, case: str = "grazing") -> ks.Trajectory:

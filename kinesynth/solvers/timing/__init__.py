@@ -22,24 +22,30 @@ analysis", IEEE T-RO 34(3), 2018, through the ``toppra`` package):
    x_{i+1} = x_i + 2Δs_i u_i), but each end evaluated with the p'' of that interval: toppra takes one
    p'' per grid point, and at a waypoint PCHIP's p'' jumps, so the arrival there would go unchecked
    (raw TOPP-RA on such a path exceeds the acceleration limits at the waypoints). Between grid points
-   x = ṡ² is linear in s, so q̈ and q̇² at any s of interval i are linear in (u_i, x_i) too: the stage
-   also constrains the accelerations at the interval's midpoint and the velocities at its quarter points
-   (collocation, ``ACCELERATION_POINTS`` / ``VELOCITY_POINTS`` of :mod:`.constraints`). That leaves an
-   excess between grid points of the order of the variation between those points (a 0.2 % slowdown
-   removes it at 100 grid points on a 6-waypoint path, 0.01 % at 500) instead of raw toppra's 2 %.
-   Intervals holding a waypoint (a long densely sampled path) are constrained at their ends only. Limits are the
+   x = ṡ² is linear in s, so q̈ and q̇² at any s of interval i are linear in (u_i, x_i) too, and
+   polynomials in s whose deviation from the line through their end values is bounded by the path's
+   derivatives, the stage's velocity bound and the path acceleration its own rows allow
+   (:mod:`.collocation`). Where that bound lets a joint exceed a limit by more than
+   ``COLLOCATION_TOL`` (0.1 %), the stage also constrains it at 1 or 3 inner points (collocation,
+   packed into as few LP rows as the busiest stage needs); elsewhere the rows at the grid points
+   suffice. That leaves an excess between grid points of the order of the variation between constrained
+   points (a 0.2 % slowdown removes it at 100 grid points on a 6-waypoint path, 0.02 % at 500) instead
+   of raw toppra's 2 %. Intervals holding a waypoint (a long densely sampled path) are constrained at
+   their ends only. Limits are the
    robot's × ``velocity_scale`` / ``acceleration_scale``. With ``torque=True`` (fixed-base robots
    only) the torques of all actuated joints τ = A(s) s̈ + B(s) ṡ² + g(s), computed as toppra's
    ``SecondOrderConstraint`` does from Pinocchio's RNEA (joints not in the motion held at the neutral
    posture), within effort_limit × ``effort_scale``, discretised the same way. TOPP-RA (seidel
-   solver) computes the controllable sets and the time-optimal rest-to-rest path velocities ṡ_i.
+   solver) computes the controllable sets and the time-optimal rest-to-rest path velocities ṡ_i; its
+   two passes are driven directly over toppra's solver wrapper (:mod:`.passes`: toppra's steps and
+   safeguards, the same result to the last bit, without its per-stage bookkeeping).
 4. **Parametrisation.** Constant path acceleration between grid points, toppra's
    ``ParametrizeConstAccel`` (evaluated here vectorised): t_{i+1} = t_i + 2Δs_i / (ṡ_i + ṡ_{i+1}),
    s̈ = (ṡ_{i+1}² − ṡ_i²) / (2Δs_i); q̇ = p'(s) ṡ, q̈ = p''(s) ṡ² + p'(s) s̈.
 5. **Verification.** Velocities, accelerations (and torques, by RNEA) are evaluated analytically at
-   the output samples, at the grid points, at eighths between them and on both sides of
-   every waypoint crossed between grid points (vectorised). Where removing an excess would need a
-   slowdown of more than ``REFINE_RTOL`` (0.3 %), the failing grid intervals get new points and TOPP-RA
+   the output samples, at the grid points, at eighths between them and on both sides of every
+   waypoint crossed between grid points (vectorised, reduced over the joints block by block). Where
+   removing an excess would need a slowdown of more than ``REFINE_RTOL`` (0.3 %), the failing grid intervals get new points and TOPP-RA
    runs again (:mod:`.refinement`; rare once the collocation holds); what remains is removed by a
    uniform slowdown t → k·t (velocities scale by 1/k, accelerations by 1/k², torques as
    g + (τ − g)/k²), with a warning above ``REPAIR_WARNING``. The duration is also rounded up to a
@@ -70,7 +76,8 @@ Jerk in the report is measured by finite differences of the output samples
 (:func:`kinesynth.solvers.jerk.finite_difference_jerk`).
 
 The package holds these steps one module each: :mod:`.path` (1, 2), :mod:`.laws` (4, 6),
-:mod:`.problem` (the checked arguments, the limits and the RNEA dynamics), :mod:`.constraints` (3),
+:mod:`.problem` (the checked arguments, the limits and the RNEA dynamics), :mod:`.constraints`,
+:mod:`.collocation` and :mod:`.passes` (3),
 :mod:`.verification` (5), :mod:`.diagnosis` (7) and :mod:`.api` (the public functions, 8).
 """
 
