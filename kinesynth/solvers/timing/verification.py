@@ -267,15 +267,8 @@ def limit_check(
 def verify(
     problem: TimingProblem, m: Measured, offset: float
 ) -> tuple[LimitCheck, LimitCheck, LimitCheck | None]:
-    velocity = limit_check("velocity", m.qd, problem.velocity, m.times, problem.names, offset)
-    acceleration = limit_check("acceleration", m.qdd, problem.acceleration, m.times, problem.names, offset)
-    torque = None
-    if m.gravity is not None and m.dynamic is not None and problem.effort is not None:
-        torque = limit_check(
-            "torque", m.gravity + m.dynamic, problem.effort, m.times, problem.effort_names, offset
-        )
-    require_within([velocity, acceleration, torque])
-    return velocity, acceleration, torque
+    """The worst point of each kind of limit over the measured samples, or InfeasibleError."""
+    return verify_checked(problem, Checked.of(problem, m), offset)
 
 
 def require_within(checks: Sequence[LimitCheck | None]) -> None:
