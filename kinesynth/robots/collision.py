@@ -16,7 +16,6 @@ from functools import cached_property
 import coal
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.distance import cdist
 
 from kinesynth.errors import RobotLoadError
 from kinesynth.robots.native import native_call
@@ -77,27 +76,60 @@ def half_extents(geometry: coal.CollisionGeometry) -> np.ndarray:
     return np.abs(shape_points(geometry)).max(axis=0)
 
 
-def box_gap(placements: np.ndarray, pairs: np.ndarray, extents: np.ndarray) -> np.ndarray:
-    """A lower bound on the distance of each pair (P,) from the boxes that enclose its bodies.
+#: Rows of a flattened 4×4 placement (row-major) that hold the rotation (3×3, row-major) and the
+#: translation.
+ROTATION_ENTRIES = np.array([0, 1, 2, 4, 5, 6, 8, 9, 10])
+TRANSLATION_ENTRIES = np.array([3, 7, 11])
 
-    For any direction u, two convex bodies are at least u·(c₂ − c₁) − h₁(u) − h₂(u) apart, h the support
-    of each body along ±u; a box of half extents e with axes R has support Σᵢ |u·Rᵢ| eᵢ. The bound is the
-    largest over seven separating axes: the centre line and the three axes of each box (a subset of the
-    separating-axis test's fifteen, so it is a lower bound, not the boxes' distance).
+
+def box_gap(placements: np.ndarray, pairs: np.ndarray, extents: np.ndarray) -> np.ndarray:
+    """``box_bound`` of the ``pairs`` (P, 2) of geometries at ``placements`` (G, 4, 4) with half
+    ``extents`` (G, 3)."""
+    flat = placements.reshape(-1, 16).T
+    gap = flat[TRANSLATION_ENTRIES][:, pairs[:, 1]] - flat[TRANSLATION_ENTRIES][:, pairs[:, 0]]
+    length = np.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+    rotations = (flat[ROTATION_ENTRIES][:, pairs[:, 0]], flat[ROTATION_ENTRIES][:, pairs[:, 1]])
+    return box_bound(rotations, gap, length, extents[pairs[:, 0]].T, extents[pairs[:, 1]].T)
+
+
+def box_bound(
+    rotations: tuple[np.ndarray, np.ndarray],
+    gap: np.ndarray,
+    length: np.ndarray,
+    e1: np.ndarray,
+    e2: np.ndarray,
+) -> np.ndarray:
+    """A lower bound on the distance of each of K pairs from the boxes that enclose its bodies.
+
+    Arrays are laid out component first, pair last: ``rotations`` the two bodies' axes (9, K) each, the
+    entries of R row-major; ``gap`` (3, K) centre 2 − centre 1, of length ``length`` (K,); ``e1``,
+    ``e2`` (3, K) the boxes' half extents. For any direction u, two convex bodies are at least
+    u·(c₂ − c₁) − h₁(u) − h₂(u) apart, h the support of each body along ±u; a box of half extents e with
+    axes R has support Σᵢ |u·Rᵢ| eᵢ. The bound is the largest over seven separating axes: the centre
+    line and the three axes of each box (a subset of the separating-axis test's fifteen, so it is a
+    lower bound, not the boxes' distance). Sums over components are written out: NumPy's reductions
+    and stacked matrix products cost microseconds a call or a pair, elementwise operations on K-vectors
+    a fraction of that.
     """
-    first, second = pairs[:, 0], pairs[:, 1]
-    one, two = placements[first], placements[second]
-    R1T, R2 = one[:, :3, :3].swapaxes(1, 2), two[:, :3, :3]
-    e1, e2 = extents[first], extents[second]
-    gap = (two[:, :3, 3] - one[:, :3, 3])[:, :, None]
-    t = np.abs(R1T @ gap)[..., 0]  # the centre gap on the axes of box 1, and of box 2
-    s = np.abs(R2.swapaxes(1, 2) @ gap)[..., 0]
-    M = np.abs(R1T @ R2)  # |R1ᵀR2|: the axes of box 2 on those of box 1
-    on_first = (t - e1 - (M @ e2[:, :, None])[..., 0]).max(axis=1)
-    on_second = (s - e2 - (e1[:, None, :] @ M)[:, 0]).max(axis=1)
-    length = np.maximum(np.sqrt((gap[..., 0] ** 2).sum(axis=1)), 1e-12)
-    on_line = length - ((t * e1).sum(axis=1) + (s * e2).sum(axis=1)) / length
-    return np.maximum(np.maximum(on_first, on_second), on_line)
+    K = gap.shape[1]
+    R1, R2 = rotations[0].reshape(3, 3, K), rotations[1].reshape(3, 3, K)
+    column = gap[:, None, :]
+    t = R1 * column  # the centre gap on the axes of box 1 (Σᵢ R1ᵢⱼ gᵢ), and of box 2
+    t = np.abs(t[0] + t[1] + t[2])
+    s = R2 * column
+    s = np.abs(s[0] + s[1] + s[2])
+    M = R1[:, :, None, :] * R2[:, None, :, :]  # |R1ᵀR2|ₐᵦ = |Σᵢ R1ᵢₐ R2ᵢᵦ|
+    M = np.abs(M[0] + M[1] + M[2])
+    reach2 = M * e2[None, :, :]
+    first = t - e1 - (reach2[:, 0] + reach2[:, 1] + reach2[:, 2])
+    reach1 = M * e1[:, None, :]
+    second = s - e2 - (reach1[0] + reach1[1] + reach1[2])
+    on_axes = np.maximum(first, second)
+    on_axes = np.maximum(np.maximum(on_axes[0], on_axes[1]), on_axes[2])
+    length = np.maximum(length, 1e-12)
+    spread = t * e1 + s * e2
+    on_line = length - (spread[0] + spread[1] + spread[2]) / length
+    return np.maximum(on_axes, on_line)
 
 
 def relative(placements: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -219,15 +251,12 @@ class CollisionDistances:
         return self.pair_names[self._closest()] if len(self.distance) else None
 
     def _closest(self) -> int:
-        exact = np.flatnonzero(self.exact)
-        bound = np.flatnonzero(~self.exact)
-        best_exact = exact[np.argmin(self.distance[exact])] if len(exact) else None
-        best_bound = bound[np.argmin(self.distance[bound])] if len(bound) else None
-        if best_exact is not None and (
-            best_bound is None or self.distance[best_exact] <= self.distance[best_bound]
-        ):
-            return int(best_exact)
-        return int(best_bound if best_bound is not None else np.argmin(self.distance))
+        """The pair of smallest distance, an exact one where an exact pair and a bound tie."""
+        ties = np.flatnonzero(self.distance == self.distance.min())
+        if not len(ties):  # NaN distances
+            return int(np.argmin(self.distance))
+        exact = ties[self.exact[ties]]
+        return int(exact[0] if len(exact) else ties[0])
 
     def within(self, threshold: float) -> np.ndarray:
         """Indices of the pairs closer than ``threshold``."""
@@ -370,19 +399,24 @@ class CollisionChecker:
         self.extents = np.array([half_extents(obj.geometry) for obj in geometry_model.geometryObjects])
         self.pair_radii = self.radii[self.pairs].reshape(-1, 2)
         self.pair_reach = self.pair_radii.sum(axis=1)
-        self.flat_pairs = self.pairs[:, 0] * len(geometry_model.geometryObjects) + self.pairs[:, 1]
+        self.first, self.second = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()
+        self.extents_by_axis = np.ascontiguousarray(self.extents.T)
         # Pinocchio's distance requests warm-start GJK from the previous call on the same pair, so that
         # results would depend on what was computed before (distances by up to GJK's tolerance, witness
-        # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead.
+        # points of parallel faces by centimetres). Every call starts from the fresh-data guess instead,
+        # copied into the pair's request from one result that holds it (``updateGuess``).
         self.requests = list(self.geometry_data.distanceRequests)  # handles on the C++ objects
-        self.cold_guesses = [
-            (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in self.requests
-        ]
+        self.results = list(self.geometry_data.distanceResults)
+        self.cold = coal.DistanceResult()
+        fresh = pin.GeometryData(geometry_model).distanceRequests
+        if len(fresh):
+            self.cold.cached_gjk_guess = fresh[0].cached_gjk_guess.copy()
+            self.cold.cached_support_func_guess = fresh[0].cached_support_func_guess.copy()
         self.placements = list(self.geometry_data.oMg)  # handles on the C++ placements
 
     def geometry_placements(self) -> np.ndarray:
         """World placements (G, 4, 4) of the geometries; their origins are the bounding-sphere centres."""
-        return np.array([placement.homogeneous for placement in self.placements]).reshape(-1, 4, 4)
+        return np.concatenate([placement.homogeneous for placement in self.placements]).reshape(-1, 4, 4)
 
     def distances(
         self,
@@ -395,7 +429,7 @@ class CollisionChecker:
 
         With ``max_distance`` None every pair goes through the narrow phase. Otherwise a pair goes
         through it only when every lower bound of its distance known without it is below
-        ``max_distance``: its bounding spheres' gap and enclosing boxes' gap (``box_gap``), its
+        ``max_distance``: its bounding spheres' gap and enclosing boxes' gap (``box_bound``), its
         ``known_bounds`` entry (proven lower bounds, one per pair) and, from ``reference`` (distances at
         other placements), that distance less how far the pair has moved since (``motion_bound``). The
         others get the largest of these bounds. A pair whose bodies have not moved relative to each
@@ -440,11 +474,7 @@ class CollisionChecker:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The largest known lower bound of every pair's distance (see ``distances``), and the pairs
         below ``max_distance`` that ``reference`` computed exactly at the same relative placement."""
-        centres = placements[:, :3, 3]
-        distance = cdist(centres, centres).take(self.flat_pairs) - self.pair_reach
-        rows = np.flatnonzero(distance < max_distance)
-        boxed = box_gap(placements, self.pairs[rows], self.extents) - BOX_ROUNDING
-        distance[rows] = np.maximum(distance[rows], boxed)
+        distance = self.box_bounds(placements, max_distance)
         if known_bounds is not None:
             distance = np.maximum(distance, known_bounds)
         rigid = np.zeros(0, dtype=int)
@@ -460,6 +490,28 @@ class CollisionChecker:
             rows = rows[usable]
             rigid = rows[self.rigid_since(rows, reference.placements, placements)]
         return distance, rigid
+
+    def box_bounds(self, placements: np.ndarray, max_distance: float) -> np.ndarray:
+        """Every pair's bounding-sphere gap, raised to its enclosing-box bound (``box_bound``, less
+        ``BOX_ROUNDING``) for the pairs whose spheres are closer than ``max_distance``."""
+        flat = np.ascontiguousarray(placements.reshape(-1, 16).T)  # (16, G): one row per entry
+        centres = flat[TRANSLATION_ENTRIES]
+        gap = centres.take(self.second, axis=1) - centres.take(self.first, axis=1)
+        length = np.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+        distance = length - self.pair_reach
+        rows = np.flatnonzero(distance < max_distance)
+        if len(rows):
+            first, second = self.first.take(rows), self.second.take(rows)
+            rotations = flat[ROTATION_ENTRIES]
+            boxed = box_bound(
+                (rotations.take(first, axis=1), rotations.take(second, axis=1)),
+                gap.take(rows, axis=1),
+                length.take(rows),
+                self.extents_by_axis.take(first, axis=1),
+                self.extents_by_axis.take(second, axis=1),
+            )
+            distance[rows] = np.maximum(distance.take(rows), boxed - BOX_ROUNDING)
+        return distance
 
     def rigid_since(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """Whether each pair's relative placement M₁⁻¹M₂ is the same (within ``RIGID_TOLERANCE``) in both
@@ -490,34 +542,30 @@ class CollisionChecker:
         return np.minimum(second_moves + turn * radii[:, 1], first_moves + turn * radii[:, 0])
 
     def narrow_phase(self, pairs: np.ndarray) -> np.ndarray:
-        """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs.
+        """coal's distances of the given pairs, computed in one Pinocchio call over just those pairs, each
+        from the cold guess (at the placements of the last ``updateGeometryPlacements``).
 
         This checker's ``GeometryData`` is its own: it is left with only ``pairs`` active.
         """
         if not len(pairs):
             return np.zeros(0)
-        data, requests, guesses = self.geometry_data, self.requests, self.cold_guesses
+        data, requests, results, cold = self.geometry_data, self.requests, self.results, self.cold
         data.deactivateAllCollisionPairs()
         rows = pairs.tolist()
         for k in rows:
             data.activateCollisionPair(k)
-            requests[k].cached_gjk_guess, requests[k].cached_support_func_guess = guesses[k]
+            requests[k].updateGuess(cold)
         pin.computeDistances(self.geometry_model, data)
-        results = data.distanceResults
         return np.array([results[k].min_distance for k in rows], dtype=float)
 
     def witness_points(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, 3) arrays of coal's witness points and normals from the last ``narrow_phase``, filled at
         ``pairs`` (zero elsewhere)."""
-        n = len(self.pairs)
-        point1, point2, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        found = np.zeros((3, len(self.pairs), 3))
         if len(pairs):
-            results = self.geometry_data.distanceResults
-            found = np.array(
-                [
-                    (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
-                    for r in map(results.__getitem__, pairs.tolist())
-                ]
-            )
-            point1[pairs], point2[pairs], normal[pairs] = found[:, 0], found[:, 1], found[:, 2]
-        return point1, point2, normal
+            results, flat = self.results, []
+            for k in pairs.tolist():
+                result = results[k]
+                flat += (result.getNearestPoint1(), result.getNearestPoint2(), result.normal)
+            found[:, pairs] = np.concatenate(flat).reshape(len(pairs), 3, 3).swapaxes(0, 1)
+        return found[0], found[1], found[2]

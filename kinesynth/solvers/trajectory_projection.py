@@ -461,16 +461,17 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
         candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved, positions)
         candidate_violations = verify(problem, candidate, candidate_evaluations)
-        better = total_violation(problem, candidate_evaluations) < total_violation(problem, evaluations)
-        if not candidate_violations or better:
+        candidate_total = total_violation(problem, candidate_evaluations)
+        if not candidate_violations or candidate_total < progress[-1]:  # progress[-1]: the current total
             positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
             active = step_active
             radius = min(2 * radius, linearisation.MAX_STEP)
             cuts = {}
+            progress.append(candidate_total)
         else:  # the linearisation was too optimistic: a smaller trust region, and the trial's rows
             radius *= 0.5
             add_cuts(problem, cuts, candidate_evaluations, moved)
-        progress.append(total_violation(problem, evaluations))
+            progress.append(progress[-1])
     return positions, evaluations, violations, active, iteration
 
 
