@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 
 import kinesynth as ks
+from kinesynth.robots.collision import CollisionDistances, box_gap
 
 BUILTIN_ROBOTS = ("talos", "g1", "romeo", "icub", "ur5", "panda", "isac_arm")
 HUMANOIDS = ("talos", "g1", "romeo", "icub")
@@ -172,6 +173,65 @@ def test_broad_phase_skips_only_far_pairs(
     # The narrow phase must have run whenever a pair was near (the bounding boxes may clear them all).
     assert skipped_somewhere and (computed_somewhere or not near_somewhere), "broad phase not exercised"
     assert near_somewhere or max_distance < 0.1, f"{name}: no pair within {max_distance} m in any posture"
+
+
+@pytest.mark.parametrize("name", NARROW_PHASE_ROBOTS)
+def test_broad_phase_results_are_the_fresh_narrow_phase_bit_for_bit_whatever_came_before(
+    robots: dict[str, ks.Robot], name: str
+) -> None:
+    """Each pair's narrow phase starts from the guess of fresh data (its request reset), so the pairs
+    computed behind the broad phase are exactly what fresh Pinocchio data gives, whatever postures
+    the shared robot went through first (warm-started GJK differs by up to its tolerance, and witness
+    points of parallel faces by centimetres)."""
+    robot = robots[name]
+    rng = np.random.default_rng(5)
+    for q in postures(robot) + [rng.uniform(robot.lower, robot.upper) for _ in range(4)]:
+        for other in rng.uniform(robot.lower, robot.upper, size=(2, robot.nq)):
+            robot.collision_distances(other, max_distance=0.05)  # other pairs' GJK state in between
+        ours = robot.collision_distances(q, max_distance=0.05)
+        true = narrow_phase(robot, q)
+        np.testing.assert_array_equal(ours.distance[ours.exact], true["distance"][ours.exact])
+        for key in ("point1", "point2", "normal"):
+            np.testing.assert_array_equal(getattr(ours, key)[ours.witnessed], true[key][ours.witnessed])
+
+
+def test_box_bound_is_the_seven_axis_bound() -> None:
+    """The component-first ``box_gap`` gives, to rounding, the seven-axis bound written with matrix
+    products (centre line, the axes of each box), on random boxes in random placements."""
+    rng = np.random.default_rng(8)
+    count = 40
+    placements = np.tile(np.eye(4), (count, 1, 1))
+    for k in range(count):
+        placements[k, :3, :3] = pin.exp3(rng.normal(0.0, 2.0, 3))
+        placements[k, :3, 3] = rng.uniform(-0.5, 0.5, 3)
+    extents = rng.uniform(0.01, 0.3, size=(count, 3))
+    pairs = np.array(list(itertools.combinations(range(count), 2)))
+    expected = []
+    for a, b in pairs:
+        R1, R2, e1, e2 = placements[a, :3, :3], placements[b, :3, :3], extents[a], extents[b]
+        gap = placements[b, :3, 3] - placements[a, :3, 3]
+        M = np.abs(R1.T @ R2)
+        on_first = np.max(np.abs(R1.T @ gap) - e1 - M @ e2)
+        on_second = np.max(np.abs(R2.T @ gap) - e2 - M.T @ e1)
+        u = gap / np.linalg.norm(gap)
+        on_line = gap @ u - np.abs(R1.T @ u) @ e1 - np.abs(R2.T @ u) @ e2
+        expected.append(max(on_first, on_second, on_line))
+    np.testing.assert_allclose(box_gap(placements, pairs, extents), expected, rtol=0, atol=1e-12)
+
+
+def test_closest_pair_is_the_exact_one_on_a_tie_and_else_the_smallest() -> None:
+    names = (("a", "b"), ("c", "d"), ("e", "f"))
+    points = (np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
+
+    def result(distance: list[float], exact: list[bool]) -> CollisionDistances:
+        return CollisionDistances(
+            np.array(distance), names, np.zeros((3, 2), dtype=int), np.array(exact), points
+        )
+
+    assert result([0.3, 0.2, 0.2], [True, False, True]).closest_pair == ("e", "f")
+    assert result([0.3, 0.2, 0.2], [True, True, False]).closest_pair == ("c", "d")
+    assert result([0.3, 0.1, 0.2], [True, False, True]).closest_pair == ("c", "d")
+    assert result([0.3, 0.1, 0.2], [True, False, True]).min_distance == 0.1
 
 
 @pytest.mark.parametrize("name", ["talos", "isac_arm"])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -92,6 +93,13 @@ class Problem:
     @property
     def shape(self) -> tuple[int, int]:
         return self.reference.shape
+
+    @cached_property
+    def configuration_template(self) -> np.ndarray:
+        """The full configuration of every sample but for its joints: the base at the request's pose
+        (checked once here, not at each sample)."""
+        request = self.request
+        return self.robot.to_configuration(self.reference[0], linearisation.base_of(request, request.target))
 
 
 def joint_columns(robot: Robot, traj: Trajectory) -> np.ndarray:
@@ -181,10 +189,10 @@ def full_evaluation(
     """The sample's true constraint values, exact up to the activation distance; pairs that the sweep
     ``bounds``, or a ``reference`` evaluation less each pair's motion since, already place beyond it
     skip the narrow phase."""
-    request = problem.request
-    configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
+    configuration = problem.configuration_template.copy()
+    configuration[problem.robot.q_index] = q
     known = reference if isinstance(reference, linearisation.Evaluation) else None
-    return linearisation.evaluate(request, configuration, bounds, known)
+    return linearisation.evaluate(problem.request, configuration, bounds, known)
 
 
 def evaluate_samples(
