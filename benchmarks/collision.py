@@ -8,6 +8,12 @@ broad phase (forward kinematics, geometry placements, every pair's narrow phase)
 with the distances read out into a NumPy array (what a caller needs). Both sides build the full
 configuration with ``robot.to_configuration(q)`` inside the timed call.
 
+The peer's GeometryData keeps each pair's last GJK guess (Pinocchio's default), so at a repeated
+posture (the neutral and standing sets) its GJK starts from the previous call's answer. Ours starts
+every pair from the guess of fresh data, so that results depend on the posture only. ``cold peer``
+is the peer with its guesses reset to fresh data's before each call (the reset untimed): the same
+narrow phase as ours, over all pairs.
+
     python benchmarks/collision.py [--quick]
 """
 
@@ -21,6 +27,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -49,6 +56,7 @@ class Row:
     ours_us: float
     peer_us: float
     peer_read_us: float
+    peer_cold_us: float
     narrow_pairs: float
     active_pairs: int
 
@@ -106,11 +114,29 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
     def clear_fk() -> None:
         robot.invalidate_kinematics()
 
+    fresh = pin.GeometryData(geometry_model).distanceRequests
+    cold = coal.DistanceResult()  # a result that holds fresh data's guess, copied with ``updateGuess``
+    if len(fresh):
+        cold.cached_gjk_guess = fresh[0].cached_gjk_guess.copy()
+        cold.cached_support_func_guess = fresh[0].cached_support_func_guess.copy()
+    requests = list(geometry_data.distanceRequests)
+
+    def reset_guesses() -> None:
+        for request in requests:
+            request.updateGuess(cold)
+
     rows = []
     for label, postures in posture_sets(robot, standing_calls).items():
         before = clear_fk if label in ("neutral", "standing") else None
         peer_us = median_of_medians(peer, postures, repeats, before)
         peer_read_us = median_of_medians(peer_read, postures, repeats, before)
+
+        def cold_before(before: Callable[[], None] | None = before) -> None:
+            reset_guesses()
+            if before is not None:
+                before()
+
+        peer_cold_us = median_of_medians(peer, postures, repeats, cold_before)
         # Sanity: ours without broad phase gives the peer's distances (GJK warm starts differ by ~1e-6 m).
         check = postures[: min(len(postures), 5)]
         for q in check:
@@ -133,6 +159,7 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
                     ours_us,
                     peer_us,
                     peer_read_us,
+                    peer_cold_us,
                     float(np.median(narrow)),
                     active,
                 )
@@ -143,7 +170,8 @@ def bench_robot(name: str, repeats: int, standing_calls: int) -> list[Row]:
 def markdown(rows: Sequence[Row]) -> str:
     header = (
         "| robot | posture set | max_distance (m) | median µs | peer µs | peer + read-out µs | "
-        "ratio (ours / peer) | ratio (ours / peer + read-out) | narrow-phase pairs | target | "
+        "cold peer µs | ratio (ours / peer) | ratio (ours / peer + read-out) | ratio (ours / cold peer) | "
+        "narrow-phase pairs | target | "
         f"ratio target (≤ {TARGET_RATIO:g} at {TARGET_MAX_DISTANCE:g} m) |"
     )
     lines = [header, "|" + "---|" * header.count(" | ") + "---|"]
@@ -159,8 +187,8 @@ def markdown(rows: Sequence[Row]) -> str:
         )
         lines.append(
             f"| {r.robot} | {r.postures} | {limit} | {r.ours_us:.1f} | {r.peer_us:.1f} | "
-            f"{r.peer_read_us:.1f} | "
-            f"{r.ours_us / r.peer_us:.2f} | {r.ours_us / r.peer_read_us:.2f} | "
+            f"{r.peer_read_us:.1f} | {r.peer_cold_us:.1f} | "
+            f"{r.ours_us / r.peer_us:.2f} | {r.ours_us / r.peer_read_us:.2f} | {r.ours_us / r.peer_cold_us:.2f} | "
             f"{r.narrow_pairs:g} / {r.active_pairs} | {verdict} | {ratio_verdict} |"
         )
     return "\n".join(lines)
