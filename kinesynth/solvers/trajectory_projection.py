@@ -432,7 +432,9 @@ def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[s
     """Every violated limit, velocity bound and distance, by sample."""
     robot = problem.robot
     found = [f"sample {t}: {v}" for t, e in enumerate(evaluations) for v in e.violations]
-    over = np.argwhere(np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12)
+    over = np.argwhere(
+        np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12
+    )
     found += [f"sample {t}: velocity:{robot.joint_names[j]}" for t, j in over]
     return found
 
