@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -92,6 +93,13 @@ class Problem:
     @property
     def shape(self) -> tuple[int, int]:
         return self.reference.shape
+
+    @cached_property
+    def configuration_template(self) -> np.ndarray:
+        """The full configuration of every sample but for its joints: the base at the request's pose
+        (checked once here, not at each sample)."""
+        request = self.request
+        return self.robot.to_configuration(self.reference[0], linearisation.base_of(request, request.target))
 
 
 def joint_columns(robot: Robot, traj: Trajectory) -> np.ndarray:
@@ -181,10 +189,10 @@ def full_evaluation(
     """The sample's true constraint values, exact up to the activation distance; pairs that the sweep
     ``bounds``, or a ``reference`` evaluation less each pair's motion since, already place beyond it
     skip the narrow phase."""
-    request = problem.request
-    configuration = problem.robot.to_configuration(q, linearisation.base_of(request, request.target))
+    configuration = problem.configuration_template.copy()
+    configuration[problem.robot.q_index] = q
     known = reference if isinstance(reference, linearisation.Evaluation) else None
-    return linearisation.evaluate(request, configuration, bounds, known)
+    return linearisation.evaluate(problem.request, configuration, bounds, known)
 
 
 def evaluate_samples(
@@ -424,7 +432,9 @@ def verify(problem: Problem, positions: np.ndarray, evaluations: list) -> list[s
     """Every violated limit, velocity bound and distance, by sample."""
     robot = problem.robot
     found = [f"sample {t}: {v}" for t, e in enumerate(evaluations) for v in e.violations]
-    over = np.argwhere(np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12)
+    over = np.argwhere(
+        np.abs(np.diff(positions, axis=0)) > problem.step_bound * (1 + STEP_BOUND_RTOL) + 1e-12
+    )
     found += [f"sample {t}: velocity:{robot.joint_names[j]}" for t, j in over]
     return found
 
@@ -461,16 +471,17 @@ def sqp(problem: Problem, max_iterations: int) -> tuple[np.ndarray, list, list[s
         candidate = np.where(moved[:, None], np.clip(positions + delta, robot.lower, robot.upper), positions)
         candidate_evaluations = evaluate_samples(problem, candidate, evaluations, moved, positions)
         candidate_violations = verify(problem, candidate, candidate_evaluations)
-        better = total_violation(problem, candidate_evaluations) < total_violation(problem, evaluations)
-        if not candidate_violations or better:
+        candidate_total = total_violation(problem, candidate_evaluations)
+        if not candidate_violations or candidate_total < progress[-1]:  # progress[-1]: the current total
             positions, evaluations, violations = candidate, candidate_evaluations, candidate_violations
             active = step_active
             radius = min(2 * radius, linearisation.MAX_STEP)
             cuts = {}
+            progress.append(candidate_total)
         else:  # the linearisation was too optimistic: a smaller trust region, and the trial's rows
             radius *= 0.5
             add_cuts(problem, cuts, candidate_evaluations, moved)
-        progress.append(total_violation(problem, evaluations))
+            progress.append(progress[-1])
     return positions, evaluations, violations, active, iteration
 
 
