@@ -290,3 +290,58 @@ def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> Non
     assert solve(qp, "daqp").status == "infeasible"
     assert not request.restore_exactly and elastic_solves(robot) > elastic_before
     assert step.status == "solved" and any(c.startswith("balance") for c in step.conflicts), step.conflicts
+
+
+def test_a_qp_infeasible_only_for_the_buffer_is_solved_without_it() -> None:
+    """At g1's standing posture neighbouring arm links sit at their (capped) margins, and the rows that
+    ask each of them for the linearisation buffer conflict: the buffered QP is infeasible from that
+    feasible posture. The QP without the buffer of the pairs that meet their margin is feasible (dq = 0
+    meets every collision row), and the step is its solution, not the elastic relaxation's."""
+    robot = ks.load_robot("g1")
+    standing = robot.posture("standing")
+    q = standing.copy()
+    q[robot.joint_index("left_elbow_joint")] += 0.2
+    request, start = L.make_request(robot, q, standing, MARGIN, (), False, None, None, "daqp", 50, 0.01)
+    evaluation = L.evaluate(request, start)
+    assert not evaluation.violations
+    buffered = L.build_qp(request, evaluation)
+    assert solve(buffered, "daqp").status == "infeasible"
+    consistent = L.consistent_buffer(request, evaluation, buffered)
+    assert consistent is not None
+    collision = consistent.blocks[L.COLLISION_BLOCK]
+    assert np.all(collision.lower <= 0.0)  # dq = 0 meets every row: no pair is violated here
+    near = np.flatnonzero(evaluation.distances.distance < request.activation_distance)
+    targets = evaluation.distances.distance[near] + collision.lower[: len(near)]
+    assert np.all(targets <= request.pair_margins[near] + 1e-12)  # margin, not margin + buffer
+    elastic_before = elastic_solves(robot)
+    step, qp = L.solve_step(request, evaluation)
+    assert qp is not buffered and elastic_solves(robot) == elastic_before
+    np.testing.assert_allclose(step.x, solve(consistent, "daqp").x, atol=1e-9)
+    result = P.project_posture(robot, q, MARGIN, start=standing)
+    assert_feasible(robot, result)
+    assert elastic_solves(robot) == elastic_before  # the whole projection went without it
+
+
+def test_the_buffer_is_kept_for_violated_pairs() -> None:
+    """``consistent_buffer`` only drops the buffer of the pairs that meet their margin: a pair in
+    collision is still pushed out (its row unchanged)."""
+    robot = ks.load_robot("talos")
+    for q in random_requests(robot, 12, seed=3)[::3]:
+        request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "daqp", 50, 0.01)
+        evaluation = L.evaluate(request, start)
+        if not evaluation.violations:
+            continue
+        problem = L.build_qp(request, evaluation)
+        consistent = L.consistent_buffer(request, evaluation, problem)
+        if consistent is None:
+            continue
+        distances = evaluation.distances
+        near = np.flatnonzero(distances.distance < request.activation_distance)
+        violated = distances.distance[near] < request.pair_margins[near] - L.DISTANCE_TOLERANCE
+        before = problem.blocks[L.COLLISION_BLOCK].lower[: len(near)]
+        after = consistent.blocks[L.COLLISION_BLOCK].lower[: len(near)]
+        assert np.any(violated)
+        np.testing.assert_array_equal(after[violated], before[violated])
+        assert np.all(after[violated] > 0.0) and np.all(after[~violated] <= 0.0)
+        return
+    pytest.fail("no colliding request had a pair inside its buffer")

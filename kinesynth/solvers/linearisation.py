@@ -98,6 +98,9 @@ BACKENDS = tuple(QP_BACKENDS)
 #: The most SQP iterations a request may ask for.
 MAX_ITERATIONS_CAP = 100_000
 
+#: Index of the collision distance block among the linearised QP's blocks (``row_blocks``).
+COLLISION_BLOCK = 1
+
 #: Start states kept per robot (most recently used first out): an editor alternates between a few.
 START_CACHE_SIZE = 8
 
@@ -422,7 +425,8 @@ def collision_rows(
     request: Request, evaluation: Evaluation, columns: np.ndarray, radius: float, slots: int = 0
 ) -> RowBlock:
     """The collision distance rows (:func:`kinesynth.solvers.rows.collision_distance`) of the pairs
-    within the request's activation distance at ``evaluation``."""
+    within the request's activation distance at ``evaluation``: each asks for margin +
+    ``LINEARISATION_BUFFER``, and a pair short of it gains at most ``MAX_PUSH`` in one step."""
     return rows.collision_distance(
         request.robot,
         evaluation.configuration,
@@ -435,6 +439,32 @@ def collision_rows(
         max_push=MAX_PUSH,
         slots=slots,
     )
+
+
+def consistent_buffer(request: Request, evaluation: Evaluation, problem: QPProblem) -> QPProblem | None:
+    """The linearised QP without the buffer of the pairs that meet their margin: each such pair is asked
+    for its margin (d + ∇d·dq ≥ margin, or not to come closer while it is within ``DISTANCE_TOLERANCE``
+    below it) instead of margin + ``LINEARISATION_BUFFER``; the pairs that violate their margin are still
+    pushed out. The step dq = 0 then meets every collision row but those of violated pairs, so a QP that
+    was infeasible only because neighbouring links at their (capped) margins each ask the same joints
+    for their buffer, in opposite directions, becomes feasible. Each row's target stays a property of
+    its pair (not of the distance the pair happens to have), so the SQP's fixed point does not depend on
+    its path. None when no row changes (the same QP)."""
+    distances = evaluation.distances
+    near = np.flatnonzero(distances.distance < request.activation_distance)
+    margins, distance = request.pair_margins[near], distances.distance[near]
+    met = distance >= margins - DISTANCE_TOLERANCE
+    blocks = list(problem.blocks)
+    block = blocks[COLLISION_BLOCK]
+    lower = block.lower.copy()
+    rows_lower = lower[: len(near)]
+    rows_lower[met] = np.minimum(rows_lower[met], np.minimum(margins[met] - distance[met], 0.0))
+    if np.array_equal(lower, block.lower):
+        return None
+    blocks[COLLISION_BLOCK] = RowBlock(
+        block.A, lower, block.upper, block.names, soft=block.soft, pattern=block.pattern
+    )
+    return QPProblem(problem.P, problem.q, blocks)
 
 
 def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> QPProblem:
@@ -501,7 +531,9 @@ def row_blocks(request: Request, evaluation: Evaluation, radius: float) -> list[
 def solve_step(
     request: Request, evaluation: Evaluation, radius: float = MAX_STEP
 ) -> tuple[QPResult, QPProblem]:
-    """One SQP step: the linearised QP, or its l1 elastic relaxation when that is infeasible.
+    """One SQP step: the linearised QP; when that is infeasible, the same QP without the buffer of the
+    pairs that meet their margin (``consistent_buffer``); when that is infeasible too, the l1 elastic
+    relaxation of the first.
 
     From an infeasible iterate the linearised QP has the restoration objective (``build_qp``) and is
     usually feasible near the feasible set (until it first is not: ``Request.restore_exactly``); the
@@ -515,6 +547,11 @@ def solve_step(
         solution = solve(problem, request.backend, cache, certify=False)
         if solution.status == Status.SOLVED:
             return solution, problem
+        consistent = consistent_buffer(request, evaluation, problem)
+        if consistent is not None:
+            solution = solve(consistent, request.backend, cache, certify=False)
+            if solution.status == Status.SOLVED:
+                return solution, consistent
         conflicts = solution.conflicts
         request.restore_exactly = request.restore_exactly and not evaluation.violations
     relaxed_problem = problem.elastic(ELASTIC_PENALTY, ELASTIC_CURVATURE)
