@@ -86,6 +86,7 @@ def test_a_feasible_request_comes_back_as_asked_after_one_evaluation(
     assert result.status == Status.SOLVED and result.iterations == 0
     np.testing.assert_array_equal(result.q, q)
     assert len(calls) == 1, f"{len(calls)} narrow phases for a feasible edit"
+    assert result.work["evaluations"] == 1 and result.work["qps"] == 0, result.work
     robot.collision_distances(q, 0.02)  # the bounding volumes alone
     assert len(calls) == 2 and 0 < calls[0] < calls[1], f"narrow-phase pairs, edit vs alone: {calls}"
     monkeypatch.undo()

@@ -317,9 +317,49 @@ def test_a_qp_infeasible_only_for_the_buffer_is_solved_without_it() -> None:
     step, qp = L.solve_step(request, evaluation)
     assert qp is not buffered and elastic_solves(robot) == elastic_before
     np.testing.assert_allclose(step.x, solve(consistent, "daqp").x, atol=1e-9)
-    result = P.project_posture(robot, q, MARGIN, start=standing)
-    assert_feasible(robot, result)
-    assert elastic_solves(robot) == elastic_before  # the whole projection went without it
+    # Seeded near edits from standing that need the SQP: none takes an elastic step, some an unbuffered one.
+    rng, unbuffered, iterated = np.random.default_rng(5), 0, 0
+    for _ in range(12):
+        q = standing.copy()
+        joints = rng.choice(robot.nq, 3, replace=False)
+        q[joints] += rng.normal(0.0, 0.15, 3)
+        result = P.project_posture(robot, np.clip(q, robot.lower, robot.upper), MARGIN, start=standing)
+        assert_feasible(robot, result)
+        assert result.work["elastic_qps"] == 0, result.work
+        unbuffered += result.work["unbuffered_qps"]
+        iterated += result.iterations > 0
+    assert elastic_solves(robot) == elastic_before
+    assert iterated and unbuffered, (iterated, unbuffered)
+
+
+def test_the_work_counts_follow_what_the_sqp_did(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``PostureResult.work`` counts the evaluations, QPs, corrections and rejected steps: checked
+    against counting wrappers around the functions that do them."""
+    robot = ks.load_robot("talos")
+    seen = {"evaluations": 0, "qps": 0}
+    evaluate, solve_step = P.evaluate, P.solve_step
+
+    def counting_evaluate(*args, **kwargs):
+        seen["evaluations"] += 1
+        return evaluate(*args, **kwargs)
+
+    def counting_solve_step(*args, **kwargs):
+        seen["qps"] += 1
+        return solve_step(*args, **kwargs)
+
+    monkeypatch.setattr(P, "evaluate", counting_evaluate)
+    monkeypatch.setattr(P, "solve_step", counting_solve_step)
+    totals = {kind: 0 for kind in L.WORK_KINDS}
+    for q in random_requests(robot, 6, seed=11):
+        result = P.project_posture(robot, q, MARGIN)
+        for kind in L.WORK_KINDS:
+            totals[kind] += result.work[kind]
+    # evaluate() in posture.py, plus each SQP's start evaluation (made in linearisation.py)
+    assert totals["evaluations"] >= seen["evaluations"] > 0
+    # every solve_step solves the buffered QP once, unless it goes straight to the elastic one
+    assert totals["qps"] + totals["elastic_qps"] >= seen["qps"] >= totals["qps"] > 0
+    assert totals["correction_evaluations"] <= seen["evaluations"]
+    assert totals["rejected_steps"] > 0  # colliding requests reject some steps
 
 
 def test_the_buffer_is_kept_for_violated_pairs() -> None:

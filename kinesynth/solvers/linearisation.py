@@ -17,7 +17,7 @@ frames, balance), with its elastic relaxation for infeasible iterates, solved in
 from __future__ import annotations
 
 import weakref
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -101,6 +101,19 @@ MAX_ITERATIONS_CAP = 100_000
 #: Index of the collision distance block among the linearised QP's blocks (``row_blocks``).
 COLLISION_BLOCK = 1
 
+#: The kinds of work a request counts (``Request.work``, ``PostureResult.work``): evaluations (each with
+#: its narrow phase), linearised QPs solved, those infeasible with the buffer and solved without it
+#: (``consistent_buffer``), elastic QPs, rejected trust-region steps, and the evaluations spent on
+#: second-order corrections.
+WORK_KINDS = (
+    "evaluations",
+    "qps",
+    "unbuffered_qps",
+    "elastic_qps",
+    "rejected_steps",
+    "correction_evaluations",
+)
+
 #: Start states kept per robot (most recently used first out): an editor alternates between a few.
 START_CACHE_SIZE = 8
 
@@ -133,6 +146,8 @@ class Request:
     #: the start) to spare their narrow phase. False computes every pair near the activation distance
     #: from its bounding volumes alone; the results are the same (the reference path of the tests).
     reuse: bool = True
+    #: What the request has cost so far, by kind (``WORK_KINDS``): deterministic counts for benchmarks.
+    work: Counter[str] = field(default_factory=Counter)
 
     @property
     def activation_distance(self) -> float:
@@ -374,6 +389,7 @@ def evaluate(
     phase of pairs they already place beyond it.
     """
     robot = request.robot
+    request.work["evaluations"] += 1
     q, base = actuated(request, configuration), base_of(request, configuration)
     if reference is None or not request.reuse:
         reference = None
@@ -544,17 +560,20 @@ def solve_step(
     cache = workspace_cache(request.robot)
     conflicts: tuple[str, ...] = ()
     if request.restore_exactly or not evaluation.violations:
+        request.work["qps"] += 1
         solution = solve(problem, request.backend, cache, certify=False)
         if solution.status == Status.SOLVED:
             return solution, problem
         consistent = consistent_buffer(request, evaluation, problem)
         if consistent is not None:
+            request.work["unbuffered_qps"] += 1
             solution = solve(consistent, request.backend, cache, certify=False)
             if solution.status == Status.SOLVED:
                 return solution, consistent
         conflicts = solution.conflicts
         request.restore_exactly = request.restore_exactly and not evaluation.violations
     relaxed_problem = problem.elastic(ELASTIC_PENALTY, ELASTIC_CURVATURE)
+    request.work["elastic_qps"] += 1
     relaxed = solve(relaxed_problem, request.backend, cache, certify=False)
     if relaxed.status != Status.SOLVED and request.backend == "osqp":
         relaxed = solve(relaxed_problem, "cvxpy")  # the interior-point reference is slower but never stalls

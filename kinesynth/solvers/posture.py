@@ -13,8 +13,8 @@ verified against the true limits, distances, frame placements and balance before
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -24,6 +24,7 @@ from kinesynth.robots.collision import CollisionDistances
 from kinesynth.robots.model import Robot, check_robot
 from kinesynth.solvers.linearisation import (
     MAX_STEP,
+    WORK_KINDS,
     Evaluation,
     Request,
     actuated,
@@ -81,6 +82,9 @@ class PostureResult:
     violations: tuple[str, ...]
     base_pose: np.ndarray | None = None
     conflicts: tuple[str, ...] = ()
+    #: What the projection cost, by kind (``kinesynth.solvers.linearisation.WORK_KINDS``): evaluations,
+    #: QPs, rejected steps, ... (deterministic counts, summed over a restart from the reference posture).
+    work: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -125,6 +129,7 @@ def result_from(
         violations=requested,
         base_pose=base_of(request, evaluation.configuration),
         conflicts=conflicts,
+        work={kind: request.work[kind] for kind in WORK_KINDS},
     )
 
 
@@ -168,6 +173,7 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
                 radius = min(2 * radius, MAX_STEP)
             rejected_last = False
             continue
+        request.work["rejected_steps"] += 1
         if feasible and rejected_last:  # twice no better from a feasible iterate: it is as good as it gets
             return result_from(request, evaluation, Status.SOLVED, iteration, active, requested)
         radius, rejected_last = 0.5 * radius, True
@@ -218,6 +224,7 @@ def corrected(request: Request, candidate: Evaluation, radius: float) -> Evaluat
         solution, _ = solve_step(request, candidate, radius)
         if solution.status != Status.SOLVED:
             return candidate
+        request.work["correction_evaluations"] += 1
         next_candidate = evaluate(
             request, step(request, candidate.configuration, solution.x), reference=candidate
         )
