@@ -22,6 +22,10 @@ over all the robot's active pairs (forward kinematics and geometry placements in
 ``GeometryData`` kept between calls), timed at each request's posture (clipped to the limits)
 interleaved with the solvers, request by request, in the same run.
 
+A last table gives, for ours (DAQP) in every set, the mean and median per request of the deterministic
+work counts (``PostureResult.work``: evaluations, QPs, QPs solved without the buffer, elastic QPs,
+rejected steps, evaluations of second-order corrections), which do not depend on the machine's load.
+
 Methods: ours with the DAQP backend (the default) and the OSQP backend (every request), ours with the cvxpy backend (the first
 ``--cvxpy-requests`` of each set; 5 with ``--quick``) and PlaCo (every request; see
 ``placo_peer.py`` for its configuration). PlaCo starts where ours starts (the request clipped to
@@ -187,6 +191,7 @@ class Outcome:
     shortfall: float = 0.0
     limit_excess: float = 0.0
     gap: float = float("nan")  # ½‖q − q_des‖² (rad²): how close the result is to the request
+    work: dict[str, int] = field(default_factory=dict)  # ours: PostureResult.work (deterministic counts)
 
     @property
     def verified(self) -> bool:
@@ -259,7 +264,9 @@ def run_ours(robot: ks.Robot, q: np.ndarray, checks: Checks, backend: str, from_
     if isinstance(result, Exception):
         return Outcome(ms, ("failure",), f"{type(result).__name__}: {str(result)[:80]}")
     assert isinstance(result, posture.PostureResult)
-    return verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks, q)
+    outcome = verified_outcome(robot, ms, result.q, result.base_pose, result.iterations, checks, q)
+    outcome.work = dict(result.work)
+    return outcome
 
 
 @cache
@@ -430,6 +437,26 @@ def markdown(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+#: The counts of the work table: ``PostureResult.work`` kinds, in this order.
+WORK_COLUMNS = linearisation.WORK_KINDS
+
+
+def work_table(rows: Sequence[Row], method: str = TARGET_METHOD) -> str:
+    """Where the work of ``method`` goes, per robot and request set: the mean (and median) per request of
+    each ``PostureResult.work`` count. Deterministic: it does not depend on the machine's load."""
+    header = "| robot | request set | " + " | ".join(f"{k} mean (median)" for k in WORK_COLUMNS) + " |"
+    lines = [header, "|---|---|" + "---:|" * len(WORK_COLUMNS)]
+    for row in rows:
+        done = [o.work for o in row.outcomes if o.work]
+        if row.method != method or not done or row.request_set == "no frames":
+            continue
+        cells = [
+            f"{np.mean([w[k] for w in done]):.2f} ({np.median([w[k] for w in done]):g})" for k in WORK_COLUMNS
+        ]
+        lines.append(f"| {row.robot} | {row.request_set} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def targets(rows: Sequence[Row]) -> list[str]:
     """The issue's targets on talos, each with its measured value and verdict."""
     lines: list[str] = []
@@ -521,6 +548,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     for note in notes:
         print(f"- {note}")
+    print(f"\n### where the work goes ({TARGET_METHOD}, per request; deterministic counts)\n")
+    print(work_table(rows))
     print("\n### targets (from the issue)\n")
     print("\n".join(targets(rows)))
     print(f"\n({time.perf_counter() - start:.0f} s)")
