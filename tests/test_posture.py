@@ -385,3 +385,25 @@ def test_the_buffer_is_kept_for_violated_pairs() -> None:
         assert np.all(after[violated] > 0.0) and np.all(after[~violated] <= 0.0)
         return
     pytest.fail("no colliding request had a pair inside its buffer")
+
+
+def test_a_stalled_restoration_restarts_early(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A request with no start whose restoration stalls (each accepted step keeps more than
+    ``STALLED`` of the violation, ``STALL_STEPS`` times in a row) restarts from the reference posture
+    then: the same posture comes back as when the restoration halves its trust region down to
+    ``MIN_RESTORATION_STEP`` first, after fewer evaluations."""
+    robot = ks.load_robot("g1")
+    rng = np.random.default_rng(19)
+    spread = 0.35 * (robot.upper - robot.lower)
+    saved = 0
+    for _ in range(20):
+        q = robot.posture("neutral") + rng.normal(0.0, 1.0, robot.nq) * spread
+        early = P.project_posture(robot, q, MARGIN)
+        monkeypatch.setattr(P, "STALLED", 1.0)  # never stalled: an accepted step lowers the violation
+        late = P.project_posture(robot, q, MARGIN)
+        monkeypatch.undo()
+        assert_feasible(robot, early)
+        if early.work["evaluations"] < late.work["evaluations"] and np.array_equal(early.q, late.q):
+            saved += 1
+            break
+    assert saved, "no stalled restoration was cut short"

@@ -146,6 +146,10 @@ class Request:
     #: the start) to spare their narrow phase. False computes every pair near the activation distance
     #: from its bounding volumes alone; the results are the same (the reference path of the tests).
     reuse: bool = True
+    #: Whether an infeasible start may be given up for a restart from the robot's reference posture
+    #: (no start given, no fixed frames: ``project_posture``'s fallback), so that a restoration that has
+    #: stalled ends early (``posture.STALLED``).
+    restartable: bool = False
     #: What the request has cost so far, by kind (``WORK_KINDS``): deterministic counts for benchmarks.
     work: Counter[str] = field(default_factory=Counter)
 

@@ -48,6 +48,12 @@ MIN_STEP = 1e-3
 #: falling, and the caller's fallback (a start from the robot's reference posture) is cheaper than
 #: halving on.
 MIN_RESTORATION_STEP = 0.02
+#: A restoration whose accepted steps each keep more than this fraction of the violation, ``STALL_STEPS``
+#: times in a row, has stalled: when the request may restart from the reference posture
+#: (``Request.restartable``) it does so then, instead of halving the trust region down to
+#: ``MIN_RESTORATION_STEP`` first.
+STALLED = 0.9
+STALL_STEPS = 2
 #: A feasible iterate whose next SQP step is smaller than this (max-norm, rad) ends the iteration:
 #: it is within about this distance of the projection.
 STEP_TOLERANCE = 1e-4
@@ -153,7 +159,7 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
             return result_from(request, reached, Status.SOLVED, 0, (), requested)
     radius, active = MAX_STEP, ()
     solution = QPResult(np.zeros(0), Status.SOLVED, 0, 0.0, (), (), np.zeros(0))
-    rejected_last = False
+    rejected_last, stalled = False, 0
     for iteration in range(1, request.max_iterations + 1):
         solution, _ = solve_step(request, evaluation, radius)
         if solution.status != Status.SOLVED:
@@ -168,6 +174,11 @@ def sqp(request: Request, start: np.ndarray) -> PostureResult:
         if feasible and candidate.violations:
             candidate = corrected(request, candidate, radius)
         if accept(request, evaluation, candidate):
+            if not feasible and candidate.violations and request.restartable:
+                stall = violation(request, candidate) > STALLED * violation(request, evaluation)
+                stalled = stalled + 1 if stall else 0
+                if stalled >= STALL_STEPS:
+                    return infeasible(request, candidate, solution, iteration, requested)
             evaluation, active = candidate, solution.active
             if length >= 0.99 * radius and not rejected_last:  # binding twice in a row: grow
                 radius = min(2 * radius, MAX_STEP)
@@ -329,6 +340,7 @@ def project_posture(
         held,
         check_bool(reuse, "reuse"),
     )
+    request.restartable = start is None and not request.frame_ids
     try:
         return sqp(request, start_configuration)
     except InfeasibleError:
