@@ -290,3 +290,120 @@ def test_restoration_steps_use_the_linearised_qp_until_it_is_infeasible() -> Non
     assert solve(qp, "daqp").status == "infeasible"
     assert not request.restore_exactly and elastic_solves(robot) > elastic_before
     assert step.status == "solved" and any(c.startswith("balance") for c in step.conflicts), step.conflicts
+
+
+def test_a_qp_infeasible_only_for_the_buffer_is_solved_without_it() -> None:
+    """At g1's standing posture neighbouring arm links sit at their (capped) margins, and the rows that
+    ask each of them for the linearisation buffer conflict: the buffered QP is infeasible from that
+    feasible posture. The QP without the buffer of the pairs that meet their margin is feasible (dq = 0
+    meets every collision row), and the step is its solution, not the elastic relaxation's."""
+    robot = ks.load_robot("g1")
+    standing = robot.posture("standing")
+    q = standing.copy()
+    q[robot.joint_index("left_elbow_joint")] += 0.2
+    request, start = L.make_request(robot, q, standing, MARGIN, (), False, None, None, "daqp", 50, 0.01)
+    evaluation = L.evaluate(request, start)
+    assert not evaluation.violations
+    buffered = L.build_qp(request, evaluation)
+    assert solve(buffered, "daqp").status == "infeasible"
+    consistent = L.consistent_buffer(request, evaluation, buffered)
+    assert consistent is not None
+    collision = consistent.blocks[L.COLLISION_BLOCK]
+    assert np.all(collision.lower <= 0.0)  # dq = 0 meets every row: no pair is violated here
+    near = np.flatnonzero(evaluation.distances.distance < request.activation_distance)
+    targets = evaluation.distances.distance[near] + collision.lower[: len(near)]
+    assert np.all(targets <= request.pair_margins[near] + 1e-12)  # margin, not margin + buffer
+    elastic_before = elastic_solves(robot)
+    step, qp = L.solve_step(request, evaluation)
+    assert qp is not buffered and elastic_solves(robot) == elastic_before
+    np.testing.assert_allclose(step.x, solve(consistent, "daqp").x, atol=1e-9)
+    # Seeded near edits from standing that need the SQP: none takes an elastic step, some an unbuffered one.
+    rng, unbuffered, iterated = np.random.default_rng(5), 0, 0
+    for _ in range(12):
+        q = standing.copy()
+        joints = rng.choice(robot.nq, 3, replace=False)
+        q[joints] += rng.normal(0.0, 0.15, 3)
+        result = P.project_posture(robot, np.clip(q, robot.lower, robot.upper), MARGIN, start=standing)
+        assert_feasible(robot, result)
+        assert result.work["elastic_qps"] == 0, result.work
+        unbuffered += result.work["unbuffered_qps"]
+        iterated += result.iterations > 0
+    assert elastic_solves(robot) == elastic_before
+    assert iterated and unbuffered, (iterated, unbuffered)
+
+
+def test_the_work_counts_follow_what_the_sqp_did(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``PostureResult.work`` counts the evaluations, QPs, corrections and rejected steps: checked
+    against counting wrappers around the functions that do them."""
+    robot = ks.load_robot("talos")
+    seen = {"evaluations": 0, "qps": 0}
+    evaluate, solve_step = P.evaluate, P.solve_step
+
+    def counting_evaluate(*args, **kwargs):
+        seen["evaluations"] += 1
+        return evaluate(*args, **kwargs)
+
+    def counting_solve_step(*args, **kwargs):
+        seen["qps"] += 1
+        return solve_step(*args, **kwargs)
+
+    monkeypatch.setattr(P, "evaluate", counting_evaluate)
+    monkeypatch.setattr(P, "solve_step", counting_solve_step)
+    totals = {kind: 0 for kind in L.WORK_KINDS}
+    for q in random_requests(robot, 6, seed=11):
+        result = P.project_posture(robot, q, MARGIN)
+        for kind in L.WORK_KINDS:
+            totals[kind] += result.work[kind]
+    # evaluate() in posture.py, plus each SQP's start evaluation (made in linearisation.py)
+    assert totals["evaluations"] >= seen["evaluations"] > 0
+    # every solve_step solves the buffered QP once, unless it goes straight to the elastic one
+    assert totals["qps"] + totals["elastic_qps"] >= seen["qps"] >= totals["qps"] > 0
+    assert totals["correction_evaluations"] <= seen["evaluations"]
+    assert totals["rejected_steps"] > 0  # colliding requests reject some steps
+
+
+def test_the_buffer_is_kept_for_violated_pairs() -> None:
+    """``consistent_buffer`` only drops the buffer of the pairs that meet their margin: a pair in
+    collision is still pushed out (its row unchanged)."""
+    robot = ks.load_robot("talos")
+    for q in random_requests(robot, 12, seed=3)[::3]:
+        request, start = L.make_request(robot, q, None, MARGIN, (), False, None, None, "daqp", 50, 0.01)
+        evaluation = L.evaluate(request, start)
+        if not evaluation.violations:
+            continue
+        problem = L.build_qp(request, evaluation)
+        consistent = L.consistent_buffer(request, evaluation, problem)
+        if consistent is None:
+            continue
+        distances = evaluation.distances
+        near = np.flatnonzero(distances.distance < request.activation_distance)
+        violated = distances.distance[near] < request.pair_margins[near] - L.DISTANCE_TOLERANCE
+        before = problem.blocks[L.COLLISION_BLOCK].lower[: len(near)]
+        after = consistent.blocks[L.COLLISION_BLOCK].lower[: len(near)]
+        assert np.any(violated)
+        np.testing.assert_array_equal(after[violated], before[violated])
+        assert np.all(after[violated] > 0.0) and np.all(after[~violated] <= 0.0)
+        return
+    pytest.fail("no colliding request had a pair inside its buffer")
+
+
+def test_a_stalled_restoration_restarts_early(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A request with no start whose restoration stalls (each accepted step keeps more than
+    ``STALLED`` of the violation, ``STALL_STEPS`` times in a row) restarts from the reference posture
+    then: the same posture comes back as when the restoration halves its trust region down to
+    ``MIN_RESTORATION_STEP`` first, after fewer evaluations."""
+    robot = ks.load_robot("g1")
+    rng = np.random.default_rng(19)
+    spread = 0.35 * (robot.upper - robot.lower)
+    saved = 0
+    for _ in range(20):
+        q = robot.posture("neutral") + rng.normal(0.0, 1.0, robot.nq) * spread
+        early = P.project_posture(robot, q, MARGIN)
+        monkeypatch.setattr(P, "STALLED", 1.0)  # never stalled: an accepted step lowers the violation
+        late = P.project_posture(robot, q, MARGIN)
+        monkeypatch.undo()
+        assert_feasible(robot, early)
+        if early.work["evaluations"] < late.work["evaluations"] and np.array_equal(early.q, late.q):
+            saved += 1
+            break
+    assert saved, "no stalled restoration was cut short"

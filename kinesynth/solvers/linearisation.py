@@ -17,7 +17,7 @@ frames, balance), with its elastic relaxation for infeasible iterates, solved in
 from __future__ import annotations
 
 import weakref
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -98,6 +98,22 @@ BACKENDS = tuple(QP_BACKENDS)
 #: The most SQP iterations a request may ask for.
 MAX_ITERATIONS_CAP = 100_000
 
+#: Index of the collision distance block among the linearised QP's blocks (``row_blocks``).
+COLLISION_BLOCK = 1
+
+#: The kinds of work a request counts (``Request.work``, ``PostureResult.work``): evaluations (each with
+#: its narrow phase), linearised QPs solved, those infeasible with the buffer and solved without it
+#: (``consistent_buffer``), elastic QPs, rejected trust-region steps, and the evaluations spent on
+#: second-order corrections.
+WORK_KINDS = (
+    "evaluations",
+    "qps",
+    "unbuffered_qps",
+    "elastic_qps",
+    "rejected_steps",
+    "correction_evaluations",
+)
+
 #: Start states kept per robot (most recently used first out): an editor alternates between a few.
 START_CACHE_SIZE = 8
 
@@ -130,6 +146,12 @@ class Request:
     #: the start) to spare their narrow phase. False computes every pair near the activation distance
     #: from its bounding volumes alone; the results are the same (the reference path of the tests).
     reuse: bool = True
+    #: Whether an infeasible start may be given up for a restart from the robot's reference posture
+    #: (no start given, no fixed frames: ``project_posture``'s fallback), so that a restoration that has
+    #: stalled ends early (``posture.STALLED``).
+    restartable: bool = False
+    #: What the request has cost so far, by kind (``WORK_KINDS``): deterministic counts for benchmarks.
+    work: Counter[str] = field(default_factory=Counter)
 
     @property
     def activation_distance(self) -> float:
@@ -371,6 +393,7 @@ def evaluate(
     phase of pairs they already place beyond it.
     """
     robot = request.robot
+    request.work["evaluations"] += 1
     q, base = actuated(request, configuration), base_of(request, configuration)
     if reference is None or not request.reuse:
         reference = None
@@ -422,7 +445,8 @@ def collision_rows(
     request: Request, evaluation: Evaluation, columns: np.ndarray, radius: float, slots: int = 0
 ) -> RowBlock:
     """The collision distance rows (:func:`kinesynth.solvers.rows.collision_distance`) of the pairs
-    within the request's activation distance at ``evaluation``."""
+    within the request's activation distance at ``evaluation``: each asks for margin +
+    ``LINEARISATION_BUFFER``, and a pair short of it gains at most ``MAX_PUSH`` in one step."""
     return rows.collision_distance(
         request.robot,
         evaluation.configuration,
@@ -435,6 +459,32 @@ def collision_rows(
         max_push=MAX_PUSH,
         slots=slots,
     )
+
+
+def consistent_buffer(request: Request, evaluation: Evaluation, problem: QPProblem) -> QPProblem | None:
+    """The linearised QP without the buffer of the pairs that meet their margin: each such pair is asked
+    for its margin (d + ∇d·dq ≥ margin, or not to come closer while it is within ``DISTANCE_TOLERANCE``
+    below it) instead of margin + ``LINEARISATION_BUFFER``; the pairs that violate their margin are still
+    pushed out. The step dq = 0 then meets every collision row but those of violated pairs, so a QP that
+    was infeasible only because neighbouring links at their (capped) margins each ask the same joints
+    for their buffer, in opposite directions, becomes feasible. Each row's target stays a property of
+    its pair (not of the distance the pair happens to have), so the SQP's fixed point does not depend on
+    its path. None when no row changes (the same QP)."""
+    distances = evaluation.distances
+    near = np.flatnonzero(distances.distance < request.activation_distance)
+    margins, distance = request.pair_margins[near], distances.distance[near]
+    met = distance >= margins - DISTANCE_TOLERANCE
+    blocks = list(problem.blocks)
+    block = blocks[COLLISION_BLOCK]
+    lower = block.lower.copy()
+    rows_lower = lower[: len(near)]
+    rows_lower[met] = np.minimum(rows_lower[met], np.minimum(margins[met] - distance[met], 0.0))
+    if np.array_equal(lower, block.lower):
+        return None
+    blocks[COLLISION_BLOCK] = RowBlock(
+        block.A, lower, block.upper, block.names, soft=block.soft, pattern=block.pattern
+    )
+    return QPProblem(problem.P, problem.q, blocks)
 
 
 def build_qp(request: Request, evaluation: Evaluation, radius: float = MAX_STEP) -> QPProblem:
@@ -501,7 +551,9 @@ def row_blocks(request: Request, evaluation: Evaluation, radius: float) -> list[
 def solve_step(
     request: Request, evaluation: Evaluation, radius: float = MAX_STEP
 ) -> tuple[QPResult, QPProblem]:
-    """One SQP step: the linearised QP, or its l1 elastic relaxation when that is infeasible.
+    """One SQP step: the linearised QP; when that is infeasible, the same QP without the buffer of the
+    pairs that meet their margin (``consistent_buffer``); when that is infeasible too, the l1 elastic
+    relaxation of the first.
 
     From an infeasible iterate the linearised QP has the restoration objective (``build_qp``) and is
     usually feasible near the feasible set (until it first is not: ``Request.restore_exactly``); the
@@ -512,12 +564,20 @@ def solve_step(
     cache = workspace_cache(request.robot)
     conflicts: tuple[str, ...] = ()
     if request.restore_exactly or not evaluation.violations:
+        request.work["qps"] += 1
         solution = solve(problem, request.backend, cache, certify=False)
         if solution.status == Status.SOLVED:
             return solution, problem
+        consistent = consistent_buffer(request, evaluation, problem)
+        if consistent is not None:
+            request.work["unbuffered_qps"] += 1
+            solution = solve(consistent, request.backend, cache, certify=False)
+            if solution.status == Status.SOLVED:
+                return solution, consistent
         conflicts = solution.conflicts
         request.restore_exactly = request.restore_exactly and not evaluation.violations
     relaxed_problem = problem.elastic(ELASTIC_PENALTY, ELASTIC_CURVATURE)
+    request.work["elastic_qps"] += 1
     relaxed = solve(relaxed_problem, request.backend, cache, certify=False)
     if relaxed.status != Status.SOLVED and request.backend == "osqp":
         relaxed = solve(relaxed_problem, "cvxpy")  # the interior-point reference is slower but never stalls
