@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import kinesynth
 from kinesynth.errors import InvalidInputError, KinesynthError
-from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL
+from kinesynth.scenario.executors import EXECUTORS, RAY_INSTALL, make_executor
 
 if TYPE_CHECKING:  # rich and the robot models (Pinocchio) are imported where a handler needs them
     from rich.console import Console
@@ -283,7 +283,7 @@ def scenario_errors(handler: Handler) -> Handler:
     """Print each problem of a ``ScenarioError`` on its own ``kinesynth: error:`` line (exit code 2)."""
 
     def wrapped(args: argparse.Namespace, console: Console) -> int:
-        from kinesynth.scenario import ScenarioError
+        from kinesynth.scenario.yamlfile import ScenarioError  # not the solvers: Ray starts first
 
         try:
             return handler(args, console)
@@ -346,6 +346,8 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
 
 
 def run_scenarios(args: argparse.Namespace, console: Console) -> int:
+    # made before the solvers are imported: a Ray executor starts or joins Ray meanwhile
+    executor = make_executor(args.executor, args.jobs, args.address)
     from kinesynth.scenario.batch import run_command
 
     return run_command(
@@ -355,7 +357,7 @@ def run_scenarios(args: argparse.Namespace, console: Console) -> int:
         console,
         error_console(),
         quiet=args.quiet,
-        executor=args.executor,
+        executor=executor,
         address=args.address,
     )
 
@@ -380,6 +382,8 @@ def add_check_command(subparsers: argparse._SubParsersAction) -> None:
 
 
 def check_scenarios(args: argparse.Namespace, console: Console) -> int:
+    # made before the solvers are imported: a Ray executor starts or joins Ray meanwhile
+    executor = make_executor(args.executor, args.jobs, args.address)
     from kinesynth.scenario.batch import check_command
 
     return check_command(
@@ -388,7 +392,7 @@ def check_scenarios(args: argparse.Namespace, console: Console) -> int:
         args.jobs,
         console,
         error_console(),
-        executor=args.executor,
+        executor=executor,
         address=args.address,
     )
 

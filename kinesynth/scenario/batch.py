@@ -238,7 +238,7 @@ def run_command(
     console: Console,
     errors: Console,
     quiet: bool = False,
-    executor: str = "local",
+    executor: str | Executor = "local",
     address: str | None = None,
 ) -> int:
     """``kinesynth run``: exit code 0, or 2 when a scenario is malformed or a step fails."""
@@ -388,7 +388,7 @@ def check_command(
     workers: int,
     console: Console,
     errors: Console,
-    executor: str = "local",
+    executor: str | Executor = "local",
     address: str | None = None,
 ) -> int:
     """``kinesynth check``: exit code 0, 1 on a regression, 2 when a scenario is malformed or fails."""

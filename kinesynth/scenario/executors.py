@@ -21,10 +21,11 @@ raises ``KeyboardInterrupt`` to the caller, which has written nothing outside it
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import logging
 import os
+import sys
 import threading
-import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from types import ModuleType
@@ -107,9 +108,13 @@ class LocalExecutor:
                 raise
 
 
-def in_background(function: Callable[[], str]) -> Future[str]:
-    """``function()`` run in a daemon thread; its result (or exception) in the returned future."""
-    future: Future[str] = Future()
+def in_background(function: Callable[[], Any], name: str) -> Future[Any]:
+    """``function()`` run in a thread of its own; its result (or exception) in the returned future.
+
+    The thread is not a daemon: a process that ends before it finished (a scenario that does not
+    load) waits for it, so that Ray is never left half connected when the interpreter exits.
+    """
+    future: Future[Any] = Future()
 
     def work() -> None:
         try:
@@ -117,8 +122,18 @@ def in_background(function: Callable[[], str]) -> Future[str]:
         except BaseException as err:
             future.set_exception(err)
 
-    threading.Thread(target=work, name="kinesynth-ray-instance", daemon=True).start()
+    threading.Thread(target=work, name=name).start()
     return future
+
+
+def require_ray() -> None:
+    """A KinesynthError saying how to install Ray when it is not there (without importing it)."""
+    try:
+        found = importlib.util.find_spec("ray") is not None
+    except ValueError:  # in sys.modules without a spec: ``sys.modules["ray"] = None`` hides it
+        found = sys.modules.get("ray") is not None
+    if not found:
+        raise KinesynthError(f"--executor ray needs Ray, which is not installed; install it with {RAY_INSTALL}")
 
 
 def import_ray() -> ModuleType:
@@ -126,32 +141,51 @@ def import_ray() -> ModuleType:
     try:
         return importlib.import_module("ray")
     except ImportError:
-        raise KinesynthError(
-            f"--executor ray needs Ray, which is not installed; install it with {RAY_INSTALL}"
-        ) from None
+        require_ray()
+        raise
+
+
+def warm_worker() -> int:
+    """A Ray task that imports what a job needs (every step, the solvers); its worker's process id.
+
+    Run once per CPU of a local instance while the submitting process still loads its scenarios, so
+    that the jobs find workers with the imports done (a worker runs one job at a time and then the next).
+    """
+    importlib.import_module("kinesynth.scenario.jobs")
+    return os.getpid()
 
 
 class RayExecutor:
-    """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance."""
+    """Each job one Ray task, on the cluster at ``address`` or on a local Ray instance.
+
+    Joining Ray happens in a thread started here, while the caller imports the solvers and loads its
+    scenarios: without an address it finds or starts kinesynth's local instance
+    (:func:`~kinesynth.scenario.ray_instance.join_address`), connects to it and starts one
+    :func:`warm_worker` task per CPU, so that the workers import kinesynth meanwhile. :meth:`run` waits
+    for it.
+    """
 
     def __init__(self, address: str | None = None, cpus: int | None = None) -> None:
         from kinesynth.scenario.ray_instance import prepare_environment
 
+        require_ray()
         #: join kinesynth's local instance (else, without an address, start one for this run only)
         self.join_local = address is None and prepare_environment()
-        self.ray = import_ray()
         self.address = address
         self.cpus = cpus
         self.description = f"Ray at {address}" if address else "a local Ray instance"
-        self.joining: Future[str] | None = None
-        if self.join_local and not self.ray.is_initialized():
-            # find or start the instance while the caller loads its scenarios
-            self.joining = in_background(self.join_address)
+        self.ray: Any = None
+        #: the warm-up tasks started on the workers (their results: the workers' process ids)
+        self.warming: list[Any] = []
+        self.connecting: Future[bool] = in_background(self._connect, "kinesynth-ray-connect")
+
+    def local_cpus(self) -> int:
+        return self.cpus or os.cpu_count() or 1
 
     def join_address(self) -> str:
         from kinesynth.scenario.ray_instance import join_address
 
-        return join_address(self.cpus or os.cpu_count() or 1)
+        return join_address(self.local_cpus())
 
     def _connect(self) -> bool:
         """Join Ray unless this process already did; whether we did (and must disconnect at the end).
@@ -159,34 +193,35 @@ class RayExecutor:
         Without an address, the cluster is kinesynth's local instance (started now if none runs), or,
         when this process imported Ray before it could prepare to join one, an instance of its own.
         """
-        ray = self.ray
+        address = self.join_address() if self.join_local else None
+        self.ray = ray = import_ray()
         if ray.is_initialized():
             return False
-        with warnings.catch_warnings(record=True) as caught:  # Ray's own warnings are not printed
-            warnings.simplefilter("always")
-            try:
-                options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
-                if self.join_local:
-                    address = self.joining.result() if self.joining else self.join_address()
-                    ray.init(address=address, **options)
-                elif self.address is None:
-                    cpus = self.cpus or os.cpu_count() or 1
-                    ray.init(address="local", num_cpus=cpus, include_dashboard=False, **options)
-                else:
-                    ray.init(address=self.address, **options)
-            except KinesynthError:
-                raise
-            except Exception as err:  # Ray raises bare Exception when a node does not come up in time
-                where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
-                said = "".join(f" ({_one_line(w.message)})" for w in caught[:1])
-                raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}{said}") from None
+        # ray.init in this thread logs that it leaves SIGTERM alone (only the main thread may set it)
+        logging.getLogger("ray").setLevel(logging.ERROR)
+        try:
+            options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.ERROR}
+            if self.join_local:
+                ray.init(address=address, **options)
+            elif self.address is None:
+                ray.init(address="local", num_cpus=self.local_cpus(), include_dashboard=False, **options)
+            else:
+                ray.init(address=self.address, **options)
+        except KinesynthError:
+            raise
+        except Exception as err:  # Ray raises bare Exception when a node does not come up in time
+            where = f"the Ray cluster at {self.address!r}" if self.address else "a local Ray instance"
+            raise KinesynthError(f"cannot start or reach {where}: {_one_line(err)}") from None
+        if self.address is None:
+            warm = ray.remote(num_cpus=1, max_retries=0)(warm_worker)
+            self.warming = [warm.remote() for _ in range(self.local_cpus())]
         return True
 
     def run(self, jobs: Sequence[Job], done: Done, step: Step | None = None) -> None:
         from kinesynth.scenario.jobs import located_failure, run_job
 
+        started = self.connecting.result()
         ray = self.ray
-        started = self._connect()
         pending: list[Any] = []
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(run_job)
@@ -202,7 +237,7 @@ class RayExecutor:
                         outcome = located_failure(jobs[k], f"the Ray task failed: {_one_line(err)}")
                     done(k, outcome)
         except BaseException:
-            for ref in pending:
+            for ref in pending + self.warming:
                 ray.cancel(ref, force=True)
             raise
         finally:
@@ -210,8 +245,14 @@ class RayExecutor:
                 ray.shutdown()
 
 
-def make_executor(name: str, workers: int = 1, address: str | None = None) -> Executor:
-    """The executor ``name`` (``local`` or ``ray``); ``workers``: local processes (or Ray's local CPUs)."""
+def make_executor(name: str | Executor, workers: int = 1, address: str | None = None) -> Executor:
+    """The executor ``name`` (``local`` or ``ray``); ``workers``: local processes (or Ray's local CPUs).
+
+    An executor made before (``kinesynth run`` makes it before importing the solvers, so that Ray
+    starts meanwhile) is returned as it is.
+    """
+    if not isinstance(name, str):
+        return name
     if name == "local":
         if address is not None:
             raise InvalidInputError(

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import importlib.metadata
 import json
 import logging
 import os
@@ -79,15 +80,17 @@ def record_folder() -> Path:
 
 
 def identity(cpus: int) -> dict[str, Any]:
-    """What a run needs of an instance to join it: its CPUs and the same Python, kinesynth and Ray."""
-    import ray
+    """What a run needs of an instance to join it: its CPUs and the same Python, kinesynth and Ray.
 
+    Ray's version is read from its installed metadata: a run starts the instance without importing
+    Ray first.
+    """
     return {
         "cpus": int(cpus),
         "python": sys.executable,
         "kinesynth": kinesynth.__version__,
         "package": str(Path(kinesynth.__file__).resolve().parent),
-        "ray": ray.__version__,
+        "ray": importlib.metadata.version("ray"),
         "auth": auth_mode(),
     }
 
