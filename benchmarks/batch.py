@@ -14,7 +14,8 @@ includes Python's start, the imports and writing the results. Each repeat runs, 
 The instance lives in a private folder of this benchmark (``KINESYNTH_RAY_DIR``) and is stopped
 before each cold run and at the end. Reported: medians over the repeats, the ratio to the local pool
 (target: at most 1.3), the overhead per task (``(wall x cores - sum of the points' own seconds) /
-points``) and the load average before and after.
+points``), the load average before and after, and, less sensitive to the machine's other load, the
+first run's extra seconds over the warm run of the same repeat (what starting the instance costs).
 
     python benchmarks/batch.py [--quick] [--repeats N]
 """
@@ -96,7 +97,8 @@ def main(argv: Sequence[str] | None = None) -> None:
                         kinesynth(env, "ray", "stop")
                     wall, task_seconds = timed_run(env, scenario, folder / f"out-{k}-{name}", options)
                     rows[name].append((wall, (wall * CORES - task_seconds) / points))
-                    print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s", flush=True)
+                    load = os.getloadavg()[0]
+                    print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s (load {load:.1f})", flush=True)
         finally:
             kinesynth(env, "ray", "stop")
     load_after = os.getloadavg()
@@ -111,6 +113,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         wall = statistics.median(w for w, _ in values)
         per_task = statistics.median(o for _, o in values)
         print(f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}")
+    extra = [cold - warm for (cold, _), (warm, _) in zip(rows["ray cold"], rows["ray warm"], strict=True)]
+    print(
+        f"first run's extra seconds over the warm run of the same repeat: median {statistics.median(extra):.1f}"
+        f" ({', '.join(f'{e:.1f}' for e in extra)})"
+    )
     for name in ("ray warm", "ray cold"):
         ratio = statistics.median(w for w, _ in rows[name]) / local
         verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"

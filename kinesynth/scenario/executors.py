@@ -133,7 +133,9 @@ def require_ray() -> None:
     except ValueError:  # in sys.modules without a spec: ``sys.modules["ray"] = None`` hides it
         found = sys.modules.get("ray") is not None
     if not found:
-        raise KinesynthError(f"--executor ray needs Ray, which is not installed; install it with {RAY_INSTALL}")
+        raise KinesynthError(
+            f"--executor ray needs Ray, which is not installed; install it with {RAY_INSTALL}"
+        )
 
 
 def import_ray() -> ModuleType:
