@@ -121,3 +121,84 @@ def test_a_stale_record_never_signals_another_process(tmp_path: Path) -> None:
     finally:
         other.kill()
         other.wait()
+
+
+ORDER_PROBE = """
+import sys
+from kinesynth import cli
+
+events = []
+
+
+class Recorder:  # notes when the solvers (every scenario step) are first imported
+    def find_spec(self, name, path=None, target=None):
+        if name == "kinesynth.scenario.jobs":
+            events.append("solvers")
+        return None
+
+
+sys.meta_path.insert(0, Recorder())
+make = cli.make_executor
+cli.make_executor = lambda *args: events.append("executor") or make(*args)
+code = cli.main(sys.argv[1:])
+print(events)
+sys.exit(code)
+"""
+
+WARM_PROBE = """
+import json, os, sys
+from kinesynth.scenario.executors import make_executor
+
+executor = make_executor("ray", 2)
+assert executor.connecting.result() is True
+assert "kinesynth.scenario.jobs" not in sys.modules, "Ray is joined without importing the solvers"
+ray = executor.ray
+warmed = set(ray.get(executor.warming))
+probe = ray.remote(num_cpus=1)(lambda: (os.getpid(), "kinesynth.scenario.jobs" in sys.modules))
+print(json.dumps([sorted(warmed), ray.get([probe.remote() for _ in range(8)])]))
+ray.shutdown()
+"""
+
+
+def python(folder: Path, code: str, *args: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, FOLDER_VARIABLE: str(folder / "instance"), IDLE_VARIABLE: "600"}
+    env.pop("RAY_ADDRESS", None)
+    return subprocess.run(
+        [sys.executable, "-c", code, *args], env=env, capture_output=True, text=True, timeout=600
+    )
+
+
+def test_ray_starts_before_the_solvers_load_and_warms_a_worker_per_cpu(instance_folder: Path) -> None:
+    """``kinesynth run --executor ray`` starts the instance before it imports the solvers; joining it
+    starts one warm-up task per CPU on distinct workers, which import kinesynth's steps meanwhile; and
+    a scenario that does not load ends the run with its one error line, Ray's start notwithstanding."""
+    folder = instance_folder
+    (folder / "sweep.yaml").write_text(SWEEP, encoding="utf-8")
+    run = python(
+        folder,
+        ORDER_PROBE,
+        "run",
+        str(folder / "sweep.yaml"),
+        "--out",
+        str(folder / "a"),
+        "--executor",
+        "ray",
+        "-q",
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip().splitlines()[-1] == "['executor', 'solvers']"
+    assert (folder / "a" / "elbow-40" / "trajectories" / "lift.csv").is_file()
+
+    warm = python(folder, WARM_PROBE)
+    assert warm.returncode == 0, warm.stderr
+    warmed, probes = json.loads(warm.stdout.strip().splitlines()[-1])
+    assert len(warmed) == 2, "one warm-up per CPU, each on a worker of its own"
+    on_warmed = [imported for pid, imported in probes if pid in warmed]
+    assert on_warmed and all(on_warmed), "the tasks after the warm-ups find kinesynth's steps imported"
+
+    (folder / "bad.yaml").write_text("robot: isac_arm\nsteps: [{nonsense: {}}]\n", encoding="utf-8")
+    bad = kinesynth(folder, "run", str(folder / "bad.yaml"), "--out", str(folder / "b"), "--executor", "ray")
+    assert bad.returncode == 2
+    lines = bad.stderr.strip().splitlines()
+    assert lines and all(line.startswith("kinesynth: error: ") for line in lines), bad.stderr
+    assert bad.stdout == "" and not (folder / "b").exists()
