@@ -222,11 +222,11 @@ def run_many(
     its trajectories, per-trajectory figures, metrics, warnings and ``error`` (None when it succeeded).
     Prints nothing.
     """
-    runner = make_executor(executor, jobs, address)
     loaded = [s if isinstance(s, ScenarioFile) else load_scenario(s) for s in scenarios]
     names = [s.name for s in loaded]
     if len(set(names)) != len(names):
         raise ScenarioError([f"two scenarios have the same name: {', '.join(names)}"])
+    runner = make_executor(executor, jobs, address)  # after: a Ray executor connects as it is made
     destinations = None if out is None else {s.name: Path(out) / s.name for s in loaded}
     return run_scenarios(loaded, runner, destinations)[0]
 
