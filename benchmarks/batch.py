@@ -15,7 +15,10 @@ The instance lives in a private folder of this benchmark (``KINESYNTH_RAY_DIR``)
 before each cold run and at the end. Reported: medians over the repeats, the ratio to the local pool
 (target: at most 1.3), the overhead per task (``(wall x cores - sum of the points' own seconds) /
 points``), the load average before and after, and, less sensitive to the machine's other load, the
-first run's extra seconds over the warm run of the same repeat (what starting the instance costs).
+first run's extra seconds over the warm run of the same repeat (what starting the instance costs) and
+the CPU seconds each run used (the command and its processes, and the Ray instance's processes and
+workers meanwhile, from ``/proc``): on a machine with nothing else to do, the cores' time is the
+floor of the wall time.
 
     python benchmarks/batch.py [--quick] [--repeats N]
 """
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -33,7 +37,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from kinesynth.scenario.ray_instance import FOLDER_VARIABLE
+from kinesynth.scenario.ray_instance import FOLDER_VARIABLE, read_record
 
 CORES = 2
 TARGET_RATIO = 1.3
@@ -66,13 +70,50 @@ def kinesynth(env: dict[str, str], *args: str) -> None:
         raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
 
 
-def timed_run(env: dict[str, str], scenario: Path, out: Path, options: list[str]) -> tuple[float, float]:
-    """Wall time of one ``kinesynth run`` and the sum of its points' own seconds."""
+def tree_cpu(root: int) -> float:
+    """CPU seconds of process ``root`` and every process below it, with those that ended and were
+    reaped (their parents' children times); 0 where ``/proc`` is not there."""
+    parents: dict[int, int] = {}
+    ticks: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2 :].split()  # from field 3 (state) on
+        pid = int(stat.parent.name)
+        parents[pid], ticks[pid] = int(fields[1]), sum(int(f) for f in fields[11:15])  # utime..cstime
+    tree, grown = {root}, True
+    while grown:
+        below = {pid for pid, parent in parents.items() if parent in tree} - tree
+        tree, grown = tree | below, bool(below)
+    return sum(ticks.get(pid, 0) for pid in tree) / os.sysconf("SC_CLK_TCK")
+
+
+def instance_cpu(folder: Path) -> float:
+    """CPU seconds kinesynth's local Ray instance (its node's processes and workers) used so far."""
+    record = read_record(folder)
+    return 0.0 if record is None else tree_cpu(int(record["pid"]))
+
+
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed_run(
+    env: dict[str, str], scenario: Path, out: Path, options: list[str]
+) -> tuple[float, float, float]:
+    """Wall time of one ``kinesynth run``, the sum of its points' own seconds and the CPU seconds it
+    used (the command, its processes and what the Ray instance used meanwhile)."""
+    instance = Path(env[FOLDER_VARIABLE])
+    cpu = children_cpu() + instance_cpu(instance)
     started = time.perf_counter()
     kinesynth(env, "run", str(scenario), "--out", str(out), "--quiet", *options)
     wall = time.perf_counter() - started
+    cpu = children_cpu() + instance_cpu(instance) - cpu
     points = [json.loads(p.read_text())["seconds"] for p in out.glob("*/metrics.json")]
-    return wall, sum(points)
+    return wall, sum(points), cpu
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -82,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else max(args.repeats, 1)
     rows: dict[str, list[tuple[float, float]]] = {name: [] for name in COMMANDS}
+    cpus: dict[str, list[float]] = {name: [] for name in COMMANDS}
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="kinesynth-bench-") as tmp:
         folder = Path(tmp)
@@ -95,10 +137,15 @@ def main(argv: Sequence[str] | None = None) -> None:
                 for name, options in COMMANDS.items():
                     if name == "ray cold":
                         kinesynth(env, "ray", "stop")
-                    wall, task_seconds = timed_run(env, scenario, folder / f"out-{k}-{name}", options)
+                    out = folder / f"out-{k}-{name}"
+                    wall, task_seconds, cpu = timed_run(env, scenario, out, options)
                     rows[name].append((wall, (wall * CORES - task_seconds) / points))
+                    cpus[name].append(cpu)
                     load = os.getloadavg()[0]
-                    print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s (load {load:.1f})", flush=True)
+                    print(
+                        f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s, {cpu:.1f} CPU s (load {load:.1f})",
+                        flush=True,
+                    )
         finally:
             kinesynth(env, "ray", "stop")
     load_after = os.getloadavg()
@@ -108,11 +155,18 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     print(f"each a `kinesynth run` command in a new process; medians of {repeats} interleaved repeats")
     print(f"load average (1, 5, 15 min): before {load_before}, after {load_after}\n")
-    print(f"{'executor':<10} {'wall (s)':>9} {'/ local':>8} {'overhead per task (ms)':>23}")
+    local_cpu = statistics.median(cpus["local"])
+    print(
+        f"{'executor':<10} {'wall (s)':>9} {'/ local':>8} {'overhead per task (ms)':>23} {'CPU (s)':>8} {'/ local':>8}"
+    )
     for name, values in rows.items():
         wall = statistics.median(w for w, _ in values)
         per_task = statistics.median(o for _, o in values)
-        print(f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}")
+        cpu = statistics.median(cpus[name])
+        print(
+            f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}"
+            f" {cpu:>8.1f} {cpu / local_cpu:>8.2f}"
+        )
     extra = [cold - warm for (cold, _), (warm, _) in zip(rows["ray cold"], rows["ray warm"], strict=True)]
     print(
         f"first run's extra seconds over the warm run of the same repeat: median {statistics.median(extra):.1f}"
