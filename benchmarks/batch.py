@@ -17,8 +17,8 @@ before each cold run and at the end. Reported: medians over the repeats, the rat
 points``), the load average before and after, and, less sensitive to the machine's other load, the
 first run's extra seconds over the warm run of the same repeat (what starting the instance costs) and
 the CPU seconds each run used (the command and its processes, and the Ray instance's processes and
-workers meanwhile, from ``/proc``): on a machine with nothing else to do, the cores' time is the
-floor of the wall time.
+workers meanwhile, read from ``/proc`` every 100 ms): on a machine with nothing else to do, the cores'
+time over 2 is the floor of the wall time.
 
     python benchmarks/batch.py [--quick] [--repeats N]
 """
@@ -28,11 +28,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,6 +41,7 @@ from kinesynth.scenario.ray_instance import FOLDER_VARIABLE, read_record
 
 CORES = 2
 TARGET_RATIO = 1.3
+SAMPLE = 0.1  #: seconds between two readings of the processes' CPU ticks
 ELBOW = [10, 20, 30, 40, 50, 60, 70, 80]
 SHOULDER = [5, 10, 15, 20, 25, 30, 35, 40]
 SCENARIO = f"""robot: isac_arm
@@ -70,35 +71,67 @@ def kinesynth(env: dict[str, str], *args: str) -> None:
         raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
 
 
-def tree_cpu(root: int) -> float:
-    """CPU seconds of process ``root`` and every process below it, with those that ended and were
-    reaped (their parents' children times); 0 where ``/proc`` is not there."""
-    parents: dict[int, int] = {}
-    ticks: dict[int, int] = {}
+def processes() -> dict[int, tuple[int, int]]:
+    """Every process's parent and own CPU ticks (user + system), from ``/proc`` (empty elsewhere)."""
+    table = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
             text = stat.read_text()
         except OSError:
             continue
         fields = text[text.rindex(")") + 2 :].split()  # from field 3 (state) on
-        pid = int(stat.parent.name)
-        parents[pid], ticks[pid] = int(fields[1]), sum(int(f) for f in fields[11:15])  # utime..cstime
-    tree, grown = {root}, True
+        table[int(stat.parent.name)] = (int(fields[1]), int(fields[11]) + int(fields[12]))
+    return table
+
+
+def below(roots: set[int], table: dict[int, tuple[int, int]]) -> set[int]:
+    """``roots`` and every process below them."""
+    tree, grown = set(roots) & table.keys(), True
     while grown:
-        below = {pid for pid, parent in parents.items() if parent in tree} - tree
-        tree, grown = tree | below, bool(below)
-    return sum(ticks.get(pid, 0) for pid in tree) / os.sysconf("SC_CLK_TCK")
+        more = {pid for pid, (parent, _) in table.items() if parent in tree} - tree
+        tree, grown = tree | more, bool(more)
+    return tree
 
 
-def instance_cpu(folder: Path) -> float:
-    """CPU seconds kinesynth's local Ray instance (its node's processes and workers) used so far."""
-    record = read_record(folder)
-    return 0.0 if record is None else tree_cpu(int(record["pid"]))
+class CpuMeter:
+    """CPU seconds used by a command's processes and the Ray instance's (node processes, workers)
+    while it runs: each process's ticks are read every :data:`SAMPLE` s and its last reading kept
+    (a process that ends between two readings loses at most that interval's share)."""
 
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.roots: set[int] = set()
+        table = processes()
+        self.before = {pid: table[pid][1] for pid in below(self.instance(), table)}
+        self.seen: dict[int, int] = {}
+        self.stopped = threading.Event()
+        self.thread = threading.Thread(target=self.sample, daemon=True)
 
-def children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+    def instance(self) -> set[int]:
+        record = read_record(self.folder)
+        return set() if record is None else {int(record["pid"])}
+
+    def sample(self) -> None:
+        while not self.stopped.is_set():
+            table = processes()
+            for pid in below(self.roots | self.instance(), table):
+                self.seen[pid] = max(self.seen.get(pid, 0), table[pid][1])
+            self.stopped.wait(SAMPLE)
+
+    def run(self, command: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+        process = subprocess.Popen(
+            command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        self.roots = {process.pid}
+        self.thread.start()
+        out, err = process.communicate()
+        self.stopped.set()
+        self.thread.join()
+        return subprocess.CompletedProcess(command, process.returncode, out, err)
+
+    def seconds(self) -> float:
+        ticks = sum(t - self.before.get(pid, 0) for pid, t in self.seen.items())
+        return ticks / os.sysconf("SC_CLK_TCK")
 
 
 def timed_run(
@@ -106,14 +139,15 @@ def timed_run(
 ) -> tuple[float, float, float]:
     """Wall time of one ``kinesynth run``, the sum of its points' own seconds and the CPU seconds it
     used (the command, its processes and what the Ray instance used meanwhile)."""
-    instance = Path(env[FOLDER_VARIABLE])
-    cpu = children_cpu() + instance_cpu(instance)
+    meter = CpuMeter(Path(env[FOLDER_VARIABLE]))
+    args = ["run", str(scenario), "--out", str(out), "--quiet", *options]
     started = time.perf_counter()
-    kinesynth(env, "run", str(scenario), "--out", str(out), "--quiet", *options)
+    done = meter.run([sys.executable, "-m", "kinesynth.cli", *args], env)
     wall = time.perf_counter() - started
-    cpu = children_cpu() + instance_cpu(instance) - cpu
+    if done.returncode != 0:
+        raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
     points = [json.loads(p.read_text())["seconds"] for p in out.glob("*/metrics.json")]
-    return wall, sum(points), cpu
+    return wall, sum(points), meter.seconds()
 
 
 def main(argv: Sequence[str] | None = None) -> None:
