@@ -14,7 +14,9 @@ raises ``KeyboardInterrupt`` to the caller, which has written nothing outside it
   this machine's cores (or ``--jobs`` CPUs): the first such run starts it in a background process and
   later runs join it (:mod:`kinesynth.scenario.ray_instance`; ``kinesynth ray stop`` stops it, and it
   stops by itself when idle). When Ray is already initialised in this process, its instance is used
-  as it is. The workers need kinesynth installed (the same version); the jobs carry
+  as it is. Ray is joined in a thread started when the executor is made (``kinesynth run`` makes it
+  before it imports the solvers), and a local instance gets one warm-up task per CPU that imports
+  kinesynth's steps on its workers meanwhile (:func:`warm_worker`). The workers need kinesynth installed (the same version); the jobs carry
   their scenario's contents and input files, so no path of this machine is needed there.
 """
 
