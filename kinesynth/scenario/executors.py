@@ -16,8 +16,9 @@ raises ``KeyboardInterrupt`` to the caller, which has written nothing outside it
   stops by itself when idle). When Ray is already initialised in this process, its instance is used
   as it is. Ray is joined in a thread started when the executor is made (``kinesynth run`` makes it
   before it imports the solvers), and a local instance gets one warm-up task per CPU that imports
-  kinesynth's steps on its workers meanwhile (:func:`warm_worker`). The workers need kinesynth installed (the same version); the jobs carry
-  their scenario's contents and input files, so no path of this machine is needed there.
+  kinesynth's steps on its workers meanwhile (:func:`warm_worker`). The workers need kinesynth
+  installed (the same version); the jobs carry their scenario's contents and input files, so no path
+  of this machine is needed there.
 """
 
 from __future__ import annotations
@@ -197,6 +198,10 @@ class RayExecutor:
         Without an address, the cluster is kinesynth's local instance (started now if none runs), or,
         when this process imported Ray before it could prepare to join one, an instance of its own.
         """
+        loaded = sys.modules.get("ray")
+        if loaded is not None and loaded.is_initialized():  # nothing to start or join
+            self.ray = loaded
+            return False
         address = self.join_address() if self.join_local else None
         self.ray = ray = import_ray()
         if ray.is_initialized():
