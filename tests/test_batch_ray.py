@@ -170,3 +170,17 @@ def test_run_many_from_python(tmp_path: Path, ray_instance) -> None:
             np.testing.assert_array_equal(traj.times, b.trajectories[name].times)
             np.testing.assert_array_equal(traj.positions, b.trajectories[name].positions)
     assert (tmp_path / "results" / "takes" / "take-good.csv" / "trajectories" / "lift.csv").is_file()
+
+
+def test_ray_initialised_here_is_used_without_starting_an_instance(
+    tmp_path: Path, ray_instance, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """This process's Ray is used as it is: kinesynth's local instance is neither started nor joined."""
+    from kinesynth.scenario.executors import make_executor
+    from kinesynth.scenario.ray_instance import FOLDER_VARIABLE
+
+    monkeypatch.setenv(FOLDER_VARIABLE, str(tmp_path / "instance"))
+    monkeypatch.setenv("RAY_AUTH_MODE", "token")  # as Ray leaves it: the executor could join an instance
+    executor = make_executor("ray")
+    assert executor.connecting.result() is False and executor.warming == []
+    assert not (tmp_path / "instance").exists()
