@@ -14,7 +14,11 @@ includes Python's start, the imports and writing the results. Each repeat runs, 
 The instance lives in a private folder of this benchmark (``KINESYNTH_RAY_DIR``) and is stopped
 before each cold run and at the end. Reported: medians over the repeats, the ratio to the local pool
 (target: at most 1.3), the overhead per task (``(wall x cores - sum of the points' own seconds) /
-points``) and the load average before and after.
+points``), the load average before and after, and, less sensitive to the machine's other load, the
+first run's extra seconds over the warm run of the same repeat (what starting the instance costs) and
+the CPU seconds each run used (the command and its processes, and the Ray instance's processes and
+workers meanwhile, read from ``/proc`` every 100 ms): on a machine with nothing else to do, the cores'
+time over 2 is the floor of the wall time.
 
     python benchmarks/batch.py [--quick] [--repeats N]
 """
@@ -28,14 +32,16 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from kinesynth.scenario.ray_instance import FOLDER_VARIABLE
+from kinesynth.scenario.ray_instance import FOLDER_VARIABLE, read_record
 
 CORES = 2
 TARGET_RATIO = 1.3
+SAMPLE = 0.1  #: seconds between two readings of the processes' CPU ticks
 ELBOW = [10, 20, 30, 40, 50, 60, 70, 80]
 SHOULDER = [5, 10, 15, 20, 25, 30, 35, 40]
 SCENARIO = f"""robot: isac_arm
@@ -65,13 +71,83 @@ def kinesynth(env: dict[str, str], *args: str) -> None:
         raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
 
 
-def timed_run(env: dict[str, str], scenario: Path, out: Path, options: list[str]) -> tuple[float, float]:
-    """Wall time of one ``kinesynth run`` and the sum of its points' own seconds."""
+def processes() -> dict[int, tuple[int, int]]:
+    """Every process's parent and own CPU ticks (user + system), from ``/proc`` (empty elsewhere)."""
+    table = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2 :].split()  # from field 3 (state) on
+        table[int(stat.parent.name)] = (int(fields[1]), int(fields[11]) + int(fields[12]))
+    return table
+
+
+def below(roots: set[int], table: dict[int, tuple[int, int]]) -> set[int]:
+    """``roots`` and every process below them."""
+    tree, grown = set(roots) & table.keys(), True
+    while grown:
+        more = {pid for pid, (parent, _) in table.items() if parent in tree} - tree
+        tree, grown = tree | more, bool(more)
+    return tree
+
+
+class CpuMeter:
+    """CPU seconds used by a command's processes and the Ray instance's (node processes, workers)
+    while it runs: each process's ticks are read every :data:`SAMPLE` s and its last reading kept
+    (a process that ends between two readings loses at most that interval's share)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.roots: set[int] = set()
+        table = processes()
+        self.before = {pid: table[pid][1] for pid in below(self.instance(), table)}
+        self.seen: dict[int, int] = {}
+        self.stopped = threading.Event()
+        self.thread = threading.Thread(target=self.sample, daemon=True)
+
+    def instance(self) -> set[int]:
+        record = read_record(self.folder)
+        return set() if record is None else {int(record["pid"])}
+
+    def sample(self) -> None:
+        while not self.stopped.is_set():
+            table = processes()
+            for pid in below(self.roots | self.instance(), table):
+                self.seen[pid] = max(self.seen.get(pid, 0), table[pid][1])
+            self.stopped.wait(SAMPLE)
+
+    def run(self, command: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+        process = subprocess.Popen(
+            command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        self.roots = {process.pid}
+        self.thread.start()
+        out, err = process.communicate()
+        self.stopped.set()
+        self.thread.join()
+        return subprocess.CompletedProcess(command, process.returncode, out, err)
+
+    def seconds(self) -> float:
+        ticks = sum(t - self.before.get(pid, 0) for pid, t in self.seen.items())
+        return ticks / os.sysconf("SC_CLK_TCK")
+
+
+def timed_run(
+    env: dict[str, str], scenario: Path, out: Path, options: list[str]
+) -> tuple[float, float, float]:
+    """Wall time of one ``kinesynth run``, the sum of its points' own seconds and the CPU seconds it
+    used (the command, its processes and what the Ray instance used meanwhile)."""
+    meter = CpuMeter(Path(env[FOLDER_VARIABLE]))
+    args = ["run", str(scenario), "--out", str(out), "--quiet", *options]
     started = time.perf_counter()
-    kinesynth(env, "run", str(scenario), "--out", str(out), "--quiet", *options)
+    done = meter.run([sys.executable, "-m", "kinesynth.cli", *args], env)
     wall = time.perf_counter() - started
+    if done.returncode != 0:
+        raise SystemExit(f"kinesynth {' '.join(args)} failed:\n{done.stderr[-2000:]}")
     points = [json.loads(p.read_text())["seconds"] for p in out.glob("*/metrics.json")]
-    return wall, sum(points)
+    return wall, sum(points), meter.seconds()
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -81,6 +157,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else max(args.repeats, 1)
     rows: dict[str, list[tuple[float, float]]] = {name: [] for name in COMMANDS}
+    cpus: dict[str, list[float]] = {name: [] for name in COMMANDS}
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="kinesynth-bench-") as tmp:
         folder = Path(tmp)
@@ -94,9 +171,15 @@ def main(argv: Sequence[str] | None = None) -> None:
                 for name, options in COMMANDS.items():
                     if name == "ray cold":
                         kinesynth(env, "ray", "stop")
-                    wall, task_seconds = timed_run(env, scenario, folder / f"out-{k}-{name}", options)
+                    out = folder / f"out-{k}-{name}"
+                    wall, task_seconds, cpu = timed_run(env, scenario, out, options)
                     rows[name].append((wall, (wall * CORES - task_seconds) / points))
-                    print(f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s", flush=True)
+                    cpus[name].append(cpu)
+                    load = os.getloadavg()[0]
+                    print(
+                        f"  repeat {k + 1}/{repeats} {name}: {wall:.1f} s, {cpu:.1f} CPU s (load {load:.1f})",
+                        flush=True,
+                    )
         finally:
             kinesynth(env, "ray", "stop")
     load_after = os.getloadavg()
@@ -106,11 +189,23 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     print(f"each a `kinesynth run` command in a new process; medians of {repeats} interleaved repeats")
     print(f"load average (1, 5, 15 min): before {load_before}, after {load_after}\n")
-    print(f"{'executor':<10} {'wall (s)':>9} {'/ local':>8} {'overhead per task (ms)':>23}")
+    local_cpu = statistics.median(cpus["local"])
+    print(
+        f"{'executor':<10} {'wall (s)':>9} {'/ local':>8} {'overhead per task (ms)':>23} {'CPU (s)':>8} {'/ local':>8}"
+    )
     for name, values in rows.items():
         wall = statistics.median(w for w, _ in values)
         per_task = statistics.median(o for _, o in values)
-        print(f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}")
+        cpu = statistics.median(cpus[name])
+        print(
+            f"{name:<10} {wall:>9.2f} {wall / local:>8.2f} {1000 * per_task:>23.0f}"
+            f" {cpu:>8.1f} {cpu / local_cpu:>8.2f}"
+        )
+    extra = [cold - warm for (cold, _), (warm, _) in zip(rows["ray cold"], rows["ray warm"], strict=True)]
+    print(
+        f"first run's extra seconds over the warm run of the same repeat: median {statistics.median(extra):.1f}"
+        f" ({', '.join(f'{e:.1f}' for e in extra)})"
+    )
     for name in ("ray warm", "ray cold"):
         ratio = statistics.median(w for w, _ in rows[name]) / local
         verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
