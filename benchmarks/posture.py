@@ -437,21 +437,20 @@ def markdown(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
-#: The counts of the work table: ``PostureResult.work`` kinds, in this order.
-WORK_COLUMNS = linearisation.WORK_KINDS
-
-
 def work_table(rows: Sequence[Row], method: str = TARGET_METHOD) -> str:
     """Where the work of ``method`` goes, per robot and request set: the mean (and median) per request of
-    each ``PostureResult.work`` count. Deterministic: it does not depend on the machine's load."""
-    header = "| robot | request set | " + " | ".join(f"{k} mean (median)" for k in WORK_COLUMNS) + " |"
-    lines = [header, "|---|---|" + "---:|" * len(WORK_COLUMNS)]
+    each ``PostureResult.work`` count (``linearisation.WORK_KINDS``, read here rather than at import, so
+    that ``qp_layer.py`` can import this module's request sets against an earlier checkout).
+    Deterministic: it does not depend on the machine's load."""
+    columns = linearisation.WORK_KINDS
+    header = "| robot | request set | " + " | ".join(f"{k} mean (median)" for k in columns) + " |"
+    lines = [header, "|---|---|" + "---:|" * len(columns)]
     for row in rows:
         done = [o.work for o in row.outcomes if o.work]
         if row.method != method or not done or row.request_set == "no frames":
             continue
         cells = [
-            f"{np.mean([w[k] for w in done]):.2f} ({np.median([w[k] for w in done]):g})" for k in WORK_COLUMNS
+            f"{np.mean([w[k] for w in done]):.2f} ({np.median([w[k] for w in done]):g})" for k in columns
         ]
         lines.append(f"| {row.robot} | {row.request_set} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
