@@ -258,6 +258,19 @@ def keyframe_projection(robot: ks.Robot, results: list, out: Path) -> tuple[list
     return [text], "keyframe_projection.png"
 
 
+def embed(distances: np.ndarray) -> np.ndarray:
+    """Two-dimensional metric MDS (scikit-learn, SMACOF from seeded random starts) of a distance matrix."""
+    mds = MDS(
+        n_components=2,
+        metric="precomputed",
+        init="random",
+        random_state=SEED,
+        n_init=4,
+        normalized_stress="auto",
+    )
+    return mds.fit_transform(distances)
+
+
 def teacher_map(robot: ks.Robot, conventions: dict, units: np.ndarray, out: Path) -> tuple[list[str], str]:
     rng = np.random.default_rng(SEED + 2)
     touches = units * rng.uniform(0.3, 1.0, (len(units), 1))
@@ -275,16 +288,10 @@ def teacher_map(robot: ks.Robot, conventions: dict, units: np.ndarray, out: Path
                 first, second, touches, postures, gravity, rescaled=True
             )[0]
             floored += cosine <= 1e-2
-    mds = MDS(
-        n_components=2, dissimilarity="precomputed", random_state=SEED, n_init=4, normalized_stress="auto"
-    )
-    xy = mds.fit_transform(rescaled)
+    xy = embed(rescaled)
     axis = xy[:, 0]
     ends = {names[int(np.argmin(axis))], names[int(np.argmax(axis))]}
-    literal = MDS(
-        n_components=2, dissimilarity="precomputed", random_state=SEED, n_init=4, normalized_stress="auto"
-    )
-    literal_axis = literal.fit_transform(distance)[:, 0]
+    literal_axis = embed(distance)[:, 0]
     literal_ends = {names[int(np.argmin(literal_axis))], names[int(np.argmax(literal_axis))]}
     fig, ax = plt.subplots(figsize=(5.5, 4))
     ax.scatter(xy[:, 0], xy[:, 1])
