@@ -131,7 +131,7 @@ def trajectory_cases(repeats: int, meter: CpuMeter | CallgrindMeter) -> dict[str
     import kinesynth as ks
 
     sys.path.insert(0, str(HERE))
-    from timing import arm_sweep  # benchmarks/timing.py: the arm swept into the torso
+    from workloads import arm_sweep  # the talos arm swept into the torso (benchmarks/timing.py's)
 
     robot = ks.load_robot("talos")
     out = {}

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SKIP = {Path(__file__).name, "__init__.py", "timers.py"}
+SKIP = {Path(__file__).name, "__init__.py", "timers.py", "workloads.py"}
 #: The scripts of ``--quick`` (``make bench-quick``): under a minute even on a busy 2-core machine
 #: (timing.py --quick: 44 s wall, about 15 s CPU, at load average 10).
 QUICK = ("timing.py",)

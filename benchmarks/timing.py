@@ -68,8 +68,10 @@ from kinesynth.solvers.timing.verification import check_law
 
 try:
     from benchmarks.timers import median_cpu_seconds, median_seconds
+    from benchmarks.workloads import PROJECTION_SWEEPS, arm_sweep
 except ImportError:  # run as a script: python benchmarks/timing.py
     from timers import median_cpu_seconds, median_seconds  # type: ignore[no-redef]
+    from workloads import PROJECTION_SWEEPS, arm_sweep  # type: ignore[no-redef]
 
 ROBOTS = {"ur5": 6, "talos": 32}
 GRID_SIZES: tuple[int | None, ...] = (100, 500, 1000, None)
@@ -82,15 +84,6 @@ TARGET_RATIO = 1.2
 PROJECTION_SAMPLES = (100, 250, 500, 1000, 2000)
 #: The arm poses at the middle of the talos sweeps: grazing (the forearm reaches about 8 mm into the
 #: torso) and deep (the hand about 3 cm into the torso).
-PROJECTION_SWEEPS = {
-    "grazing": {"arm_left_2_joint": 0.0, "arm_left_3_joint": -0.8, "arm_left_4_joint": -0.5},
-    "deep": {
-        "arm_left_1_joint": -0.8,
-        "arm_left_2_joint": 0.3,
-        "arm_left_3_joint": -0.8,
-        "arm_left_4_joint": -2.0,
-    },
-}
 #: One timed call of the peer is this many all-pairs narrow phases (a span comparable to a projection's).
 PEER_CALLS = 100
 #: project_trajectory's target per sample, as a fraction of one all-pairs narrow phase (issue 19).
@@ -217,21 +210,6 @@ def print_counts(grids: Sequence[int | None]) -> None:
                 f"| {checks.times.size} |",
                 flush=True,
             )
-
-
-def arm_sweep(robot: ks.Robot, samples: int, case: str = "grazing") -> ks.Trajectory:
-    """Talos standing; the left arm swings into the torso and back in the middle third (3 s)."""
-    standing = robot.posture("standing")
-    middle = standing.copy()
-    for joint, value in PROJECTION_SWEEPS[case].items():
-        middle[robot.joint_index(joint)] = value
-    motion = ks.KeyframeMotion(
-        [0.0, 1.0, 1.5, 2.0, 3.0],
-        [standing, standing, middle, standing, standing],
-        robot.joint_names,
-        "minimum_jerk",
-    )
-    return motion.sample((samples - 1) / 3.0)
 
 
 def narrow_phase(robot: ks.Robot) -> Callable[[], object]:
