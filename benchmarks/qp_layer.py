@@ -158,16 +158,17 @@ def worker_command(count: int, repeats: int, marks: str | None = None) -> list[s
     return [*command, "--repeats", str(repeats), *(["--marks", marks] if marks else [])]
 
 
+def start_worker(tree: Path, command: list[str], **variables: str) -> subprocess.Popen:
+    """``command`` (a worker) with ``tree`` first on the path, one BLAS thread, its output captured."""
+    environment = os.environ | THREADS | {"PYTHONPATH": str(tree)} | variables
+    return subprocess.Popen(
+        command, env=environment, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
 def start_round(tree: Path, count: int, repeats: int) -> subprocess.Popen:
     """One worker process with ``tree`` first on the path."""
-    environment = os.environ | THREADS | {"PYTHONPATH": str(tree)}
-    return subprocess.Popen(
-        worker_command(count, repeats),
-        env=environment,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    return start_worker(tree, worker_command(count, repeats))
 
 
 def figures(tree: Path, process: subprocess.Popen) -> dict[str, float]:
@@ -207,14 +208,7 @@ def build_marks(folder: Path) -> Path:
 def start_callgrind(tree: Path, folder: Path, marks: Path, count: int, repeats: int) -> subprocess.Popen:
     """``tree``'s workload under callgrind, its dumps written to ``folder``."""
     valgrind = ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={folder}/out"]
-    environment = os.environ | THREADS | {"PYTHONPATH": str(tree), "PYTHONHASHSEED": "0"}
-    return subprocess.Popen(
-        [*valgrind, *worker_command(count, repeats, str(marks))],
-        env=environment,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    return start_worker(tree, [*valgrind, *worker_command(count, repeats, str(marks))], PYTHONHASHSEED="0")
 
 
 def instruction_counts(folder: Path) -> dict[str, float]:

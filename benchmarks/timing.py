@@ -82,8 +82,6 @@ TARGET_RATIO = 1.2
 
 
 PROJECTION_SAMPLES = (100, 250, 500, 1000, 2000)
-#: The arm poses at the middle of the talos sweeps: grazing (the forearm reaches about 8 mm into the
-#: torso) and deep (the hand about 3 cm into the torso).
 #: One timed call of the peer is this many all-pairs narrow phases (a span comparable to a projection's).
 PEER_CALLS = 100
 #: project_trajectory's target per sample, as a fraction of one all-pairs narrow phase (issue 19).

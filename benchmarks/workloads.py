@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import kinesynth as ks
 
-#: The talos left-arm sweeps into the torso that ``project_trajectory`` is timed on: grazing, and deep
-#: (the hand about 3 cm into the torso).
+#: The arm poses at the middle of the talos sweeps that ``project_trajectory`` is timed on: grazing (the
+#: forearm reaches about 8 mm into the torso) and deep (the hand about 3 cm into the torso).
 PROJECTION_SWEEPS = {
     "grazing": {"arm_left_2_joint": 0.0, "arm_left_3_joint": -0.8, "arm_left_4_joint": -0.5},
     "deep": {
